@@ -4,7 +4,8 @@ correction of the truncated modes, as ``modes.npz``.
 Usage::
 
     rebuild-modes [CONFIG] [-o DIR] [--density coarse|reference] [--f-max HZ | --n-modes N]
-                  [--cutoff-factor F | --cb-cutoff HZ | --n-cb N] [--max-memory GB]
+                  [--cutoff-factor F | --cb-cutoff HZ | --n-cb N] [--interface-factor F]
+                  [--max-memory GB]
                   [--masters interface|modal|rail] [--strict-guyan] [--no-static-correction]
                   [--force] [--workers N] [--scheduler ADDRESS] [--quiet] [-v]
 """
@@ -21,7 +22,9 @@ from .errors import CMSInputError, ModesFileError
 EPILOG = """\
 which modes: every mode up to --f-max; by default up to the EN 1990 A2 window
 max(30 Hz, 1.5 f0, f3) of the result (the deck-acceleration check counts content up to it).
-Each substructure keeps its fixed-interface modes up to --cutoff-factor x f_max (default 1.5).
+Each substructure keeps its fixed-interface modes up to --cutoff-factor x f_max (default 1.5);
+the cut sections enter the eigen-solve as their characteristic constraint modes up to
+--interface-factor x f_max (default 10; 0 keeps every cut-section DOF).
 The static correction (residual flexibility at the rail stations, observation points and
 stress outputs) is written unless --no-static-correction.
 """
@@ -59,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     cb.add_argument("--n-cb", type=int, default=None, metavar="N",
                     help="N fixed-interface modes per substructure instead (the paper: 100; "
                          "the default with --n-modes)")
+    p.add_argument("--interface-factor", type=_number, default=10.0, metavar="F",
+                   help="the cut sections' characteristic constraint modes up to F x f_max in "
+                        "the eigen-solve (>= 1; default 10; 0: every cut-section DOF)")
     p.add_argument("--max-memory", type=_number, default=8.0, metavar="GB",
                    help="memory the fixed-interface modes and the eigen-solve may take, shared "
                         "by the workers (default 8)")
@@ -87,6 +93,7 @@ def main(argv=None) -> int:
         rebuild_modes(args.config, args.out, density=args.density, f_max=args.f_max,
                       n_modes=args.n_modes, cutoff_factor=args.cutoff_factor,
                       cb_cutoff_hz=args.cb_cutoff, n_cb=args.n_cb, max_memory_gb=args.max_memory,
+                      interface_factor=args.interface_factor,
                       strict_guyan=args.strict_guyan, force=args.force, masters=args.masters,
                       static_correction=not args.no_static_correction,
                       workers=args.workers, scheduler=args.scheduler, quiet=args.quiet)

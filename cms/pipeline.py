@@ -275,6 +275,12 @@ def summary_text(meta: dict) -> str:
     lines.append(f"  CMS: {len(meta['substructures'])} substructures, fixed-interface modes by "
                  f"{cb}; reduced model {meta['reduced']['n']} coordinates; Guyan masters "
                  f"{meta['reduced']['n_masters']} ({MASTER_TEXT[s.get('masters', 'interface')]})")
+    cc = meta.get("interface")
+    if cc:
+        lines.append(f"  interface: {cc['n_modes']} characteristic constraint modes up to "
+                     f"{cc['cutoff_hz']:.1f} Hz for the {cc['n_dofs']} cut-section DOFs "
+                     f"(eigen-solve on {meta['reduced']['n'] - cc['n_dofs'] + cc['n_modes']} "
+                     "coordinates)")
     lines.append(f"  {'substructure':16s} {'DOFs':>8s} {'n_b':>6s} {'n_q':>5s} {'cut-off Hz':>10s} "
                  f"{'f_q,max Hz':>10s} {'time s':>7s}")
     for sub in meta["substructures"]:
@@ -306,7 +312,8 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
                   workers: int = 1, scheduler=None, n_vtu_modes: int = 12, quiet: bool = False,
                   write_vtu: bool = True, damping_ratio: float = contract.DEFAULT_DAMPING,
                   checks: bool = True, assemble=None, masters: str = "interface",
-                  static_correction: bool = True, max_memory_gb: float = 8.0) -> RebuildResult:
+                  static_correction: bool = True, max_memory_gb: float = 8.0,
+                  interface_factor: float = 10.0) -> RebuildResult:
     """Rebuild the bridge modes and write ``out_dir/modes.npz`` and the model's VTU file.
 
     Parameters
@@ -355,6 +362,13 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
         Memory the fixed-interface modes and the final eigen-solve may take, GB
         (``--max-memory``; shared by the workers running at once); an ``f_max`` that needs
         more raises.
+    interface_factor : float
+        With ``f_max`` (or its default) and the default masters: the cut sections enter the
+        final eigen-solve as their characteristic constraint modes up to
+        ``interface_factor x f_max`` (:mod:`cms.interface`; >= 1, default 10;
+        ``--interface-factor``). 0 keeps every cut-section DOF. On the reference girder
+        (30 Hz): 377 CC modes for 2,608 DOFs, the eigen-problem 6,430 coordinates instead
+        of 8,661, every frequency within 1.1e-4 of the whole interface's.
 
     Returns
     -------
@@ -381,6 +395,14 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
     if cb_cutoff_hz is not None:
         cb_cutoff_hz = _check_positive("cb_cutoff_hz", "--cb-cutoff", cb_cutoff_hz, unit=" Hz")
     max_memory_gb = _check_positive("max_memory_gb", "--max-memory", max_memory_gb, unit=" GB")
+    if interface_factor != 0:
+        try:
+            interface_factor = _check_positive("interface_factor", "--interface-factor",
+                                               interface_factor, 1.0, strict=False)
+        except CMSInputError:
+            raise CMSInputError(f"interface_factor (--interface-factor) must be 0 (keep every "
+                                f"cut-section DOF) or a number >= 1, got {interface_factor!r}"
+                                ) from None
     for name, opt, v in (("n_cb", "--n-cb", n_cb), ("n_modes", "--n-modes", n_modes)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer))
                               or v < 1):
@@ -399,7 +421,8 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
     settings = dict(f_max=f_max, n_modes=n_modes, cutoff_factor=cutoff_factor,
                     cb_cutoff_hz=cb_cutoff_hz, n_cb=n_cb, strict_guyan=bool(strict_guyan),
                     damping_ratio=float(damping_ratio), masters=masters,
-                    static_correction=bool(static_correction), max_memory_gb=max_memory_gb)
+                    static_correction=bool(static_correction), max_memory_gb=max_memory_gb,
+                    interface_factor=float(interface_factor))
     out_dir = os.fspath(out_dir)
     modes_path = os.path.join(out_dir, "modes.npz")
     vtu_path = os.path.join(out_dir, bm.vtu_name)
@@ -456,7 +479,9 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
                else cutoff_factor * f_use)
         cm = _synthesize(model, n_cb, None if f_use is not None else n_modes, f_use, cut,
                          strict_guyan, keep_interface, assemble, mapper, obs_dofs, stress_dofs,
-                         cb_limit, budget, stage, settings, 3 if window else 1)
+                         cb_limit, budget, stage, settings, 3 if window else 1,
+                         interface_factor * f_use if f_use is not None and interface_factor
+                         else None)
         passes.append(dict(f_max_hz=f_use, n_modes=cm.n_modes,
                            wall_s=time.perf_counter() - t_pass))
         if not window:
@@ -556,6 +581,7 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
                    for se in cm.ses],
         reduced=dict(n=cm.reduced.n, n_phys=cm.reduced.n_phys,
                      n_masters=int(len(cm.guyan.masters))),
+        interface=cm.interface,
         n_modes=cm.n_modes, freq_hz_range=[float(cm.freq_hz[0]), float(cm.freq_hz[-1])],
         n_below_43hz=int(np.sum(cm.freq_hz < 43.0)), bands=_bands(cm.freq_hz, cm.f_max),
         obs_dofs=f"uz of the node sets {list(bm.obs_sets)}",
@@ -588,7 +614,8 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
 
 
 def _synthesize(model, n_cb, n_modes, f_max, cut, strict_guyan, keep_interface, assemble, mapper,
-                obs_dofs, stress_dofs, cb_limit, budget, stage, settings, min_modes):
+                obs_dofs, stress_dofs, cb_limit, budget, stage, settings, min_modes,
+                interface_cutoff_hz=None):
     """``synthesize`` with the options' names in its errors."""
     from .synthesis import synthesize  # noqa: PLC0415
     try:
@@ -597,7 +624,7 @@ def _synthesize(model, n_cb, n_modes, f_max, cut, strict_guyan, keep_interface, 
                           f_max=f_max, cb_cutoff_hz=None if n_cb is not None else cut,
                           max_cb_modes=cb_limit, recover_dofs=stress_dofs,
                           max_modes=lambda n_red: final_mode_limit(n_red, budget),
-                          min_modes=min_modes)
+                          min_modes=min_modes, interface_cutoff_hz=interface_cutoff_hz)
     except ModeCountError as exc:
         if f_max is None:
             raise

@@ -35,6 +35,7 @@ from .errors import CMSInputError, ModeCountError
 from .expansion import expand_interior
 from .guyan import GuyanResult, guyan
 from .images import Image, find_images, image_of
+from .interface import reduce_interface
 from .linalg import factorize, omega_to_hz, solve_chunked
 from .partition import Substructure, partition, rail_nodes, substructure_matrices
 from .superelements import ReducedModel, assemble_superelements
@@ -189,6 +190,8 @@ class CMSModes:
     fixed_dofs : ndarray or None -- the model's restrained DOFs (their mode values are 0).
     images : list[Image] -- which substructure re-used which reduction.
     f_max : float or None -- the modes are every mode up to this frequency, Hz (None: a count).
+    interface : dict or None -- the interface reduction of the eigen-solve (``cutoff_hz``,
+        ``n_modes`` CC modes kept of ``n_dofs``), None when the interface was kept whole.
     """
 
     freq_hz: np.ndarray
@@ -204,6 +207,7 @@ class CMSModes:
     images: list = field(default_factory=list)
     f_max: float | None = None
     _kbb_factor: object = field(default=None, repr=False)
+    interface: dict | None = None
 
     @property
     def n_modes(self) -> int:
@@ -414,7 +418,8 @@ def synthesize(model, n_cb: int | None = None, n_modes: int | None = None,
                cb_cutoff_hz: float | None = None, max_cb_modes=None,
                max_modes: int | None = None, recover_dofs=None, min_modes: int = 1,
                rails_on_boundary: bool | None = None,
-               segment_dofs: int | None = SEGMENT_DOFS) -> CMSModes:
+               segment_dofs: int | None = SEGMENT_DOFS,
+               interface_cutoff_hz: float | None = None) -> CMSModes:
     """CMS + Guyan modes of ``model``.
 
     Parameters
@@ -465,6 +470,9 @@ def synthesize(model, n_cb: int | None = None, n_modes: int | None = None,
     segment_dofs : int or None
         Large substructures are reduced in two levels through segments of about this many
         DOFs (:func:`reduce_substructure`); None: one level.
+    interface_cutoff_hz : float, optional
+        Characteristic constraint modes of the cut sections up to this frequency replace
+        their DOFs in the eigen-solve (:func:`solve_modes_of`); None: every DOF kept.
 
     Returns
     -------
@@ -523,14 +531,14 @@ def synthesize(model, n_cb: int | None = None, n_modes: int | None = None,
     if callable(max_modes):
         max_modes = max_modes(red.n)
     solve_modes_of(cm, n_modes, f_max, strict_guyan, keep_interface, note, max_modes,
-                   min_modes=min_modes)
+                   min_modes=min_modes, interface_cutoff_hz=interface_cutoff_hz)
     return cm
 
 
 def solve_modes_of(cm: CMSModes, n_modes: int | None = None, f_max: float | None = None,
                    strict_guyan: bool = False, keep_interface=True, progress=None,
                    max_modes: int | None = None, method: str = "auto",
-                   min_modes: int = 1) -> CMSModes:
+                   min_modes: int = 1, interface_cutoff_hz: float | None = None) -> CMSModes:
     """Guyan condensation of the assembled CB model onto the masters and eigen-solve, in place.
 
     Parameters
@@ -550,6 +558,11 @@ def solve_modes_of(cm: CMSModes, n_modes: int | None = None, f_max: float | None
     min_modes : int
         With ``f_max``: at least this many modes (the lowest ones, by a count when fewer lie
         below ``f_max``); with 0 no mode below ``f_max`` is not an error.
+    interface_cutoff_hz : float, optional
+        With every coordinate kept (the default masters): reduce the cut-section DOFs to
+        their characteristic constraint modes up to this frequency, Hz, before the
+        eigen-solve (:mod:`cms.interface`); ``cm.interface`` records the cut-off and the
+        counts. None: the interface is kept whole.
 
     Returns
     -------
@@ -571,7 +584,19 @@ def solve_modes_of(cm: CMSModes, n_modes: int | None = None, f_max: float | None
     cm.timings["guyan"] = time.perf_counter() - t
     t = time.perf_counter()
     note("eigen")
+    cc = None
+    if interface_cutoff_hz is not None and len(g.slaves) == 0 and method != "block":
+        t_cc = time.perf_counter()
+        cc = reduce_interface(red, interface_cutoff_hz)
+        cm.timings["interface"] = time.perf_counter() - t_cc
+        cm.interface = dict(cutoff_hz=cc.cutoff_hz, n_modes=cc.n_c, n_dofs=cc.n_b)
+        if cc.K.shape[0] > DENSE_FINAL_MAX and method != "dense":
+            cc = None
     def solve(n, up):
+        if cc is not None:
+            lam, Y, _ = eigen_modes(cc.K, cc.M, n, method="dense", shift=0.0, upper=up,
+                                    max_modes=max_modes)
+            return lam, cc.expand(Y)[masters]   # in the masters' order, as g.expand takes it
         if len(g.slaves) == 0 and method != "dense" and (method == "block"
                                                          or red.n > DENSE_FINAL_MAX):
             # masters = every coordinate: solve in the assembled order, K = diag(K_bb, Lambda)
@@ -623,10 +648,13 @@ class _BlockDiagonalSolve:
 
 
 def resolve(cm: CMSModes, n_modes: int | None = None, strict_guyan: bool = False,
-            keep_interface: bool = False, f_max: float | None = None) -> CMSModes:
-    """The same super-elements, other Guyan masters / mode count (no new CB reductions)."""
+            keep_interface: bool = False, f_max: float | None = None,
+            interface_cutoff_hz: float | None = None) -> CMSModes:
+    """The same super-elements, other Guyan masters / mode count / interface reduction (no new
+    CB reductions)."""
     n = cm.n_modes if n_modes is None and f_max is None else n_modes
     out = CMSModes(np.zeros(0), np.zeros((cm.reduced.n, 0)), cm.reduced, None, cm.subs, cm.ses,
                    cm.rail_dofs, dict(cm.timings), strict_guyan, cm.fixed_dofs, cm.images, f_max,
                    cm._kbb_factor)
-    return solve_modes_of(out, n, f_max, strict_guyan, keep_interface)
+    return solve_modes_of(out, n, f_max, strict_guyan, keep_interface,
+                          interface_cutoff_hz=interface_cutoff_hz)

@@ -139,7 +139,9 @@ def eigen_modes(K, M, n_modes: int | None = None, shift: float | None = None,
              or (method == "auto" and 4 * guess + 8 * block >= n // 2))
     if dense:
         lam, vecs = _dense_modes(K, M, n_modes, sigma, upper)
-        used = "dense"
+        if upper is not None and max_modes is not None and len(lam) > max_modes:
+            raise SolverError(f"more than {max_modes} eigenvalues lie below upper = {upper:.6g}")
+        return lam, _fix_signs(vecs), "dense"
     else:
         if method == "arpack" and upper is not None:
             raise SolverError("method='arpack' needs a mode count; use method='block' with upper")
@@ -174,7 +176,13 @@ def _dense_modes(K, M, n_modes, sigma, upper):
     ``C y = mu y``, ``x = L^-T y``, with the MRRR driver (``syevr``) for the wanted subset;
     measured twice as fast as the generalized expert driver (``sygvx``: the same reduction,
     then bisection and inverse iteration) on the 2,635-coordinate assembled CB model of the
-    coarse girder (713 modes: 38.6 s against 70.4 s, same run, loaded machine)."""
+    coarse girder (713 modes: 38.6 s against 70.4 s, same run, loaded machine).  A sparse
+    diagonal ``K`` with ``sigma = 0`` (an interface-reduced CB model, :mod:`cms.interface`)
+    is its own factor, ``L = diag(sqrt(k))``: no factorisation, no triangular solves.
+    ``x^T M x = y^T C y = mu``, so ``x / sqrt(mu)`` is mass-normalised without a product
+    with ``M``."""
+    if sigma == 0 and sp.issparse(K) and sp.triu(K, 1).nnz == 0 and sp.tril(K, -1).nnz == 0:
+        return _diagonal_modes(K.diagonal(), M, n_modes, upper)
     # three n x n arrays at most (A -> L, M, C; the assembled CB model of the reference girder
     # has ~9,000 coordinates, 0.6 GB each): no symmetrised copies, since the Cholesky factor
     # and the symmetric eigen-solver read one triangle only, and M's asymmetry is rounding
@@ -205,7 +213,36 @@ def _dense_modes(K, M, n_modes, sigma, upper):
                           f"{n_modes} asked")
     mu, Y = mu[keep][::-1], Y[:, keep][:, ::-1]
     vecs = sla.solve_triangular(L, Y, lower=True, trans="T", check_finite=False)
+    vecs /= np.sqrt(mu)
     return sigma + 1.0 / mu, vecs
+
+
+def _diagonal_modes(k, M, n_modes, upper):
+    """:func:`_dense_modes` for ``K = diag(k)``, ``k > 0``: ``C = D^-1/2 M D^-1/2``."""
+    k = np.asarray(k, dtype=float)
+    if np.any(k <= 0) or not np.all(np.isfinite(k)):
+        raise SolverError(f"dense eigen-solve failed: the diagonal stiffness has "
+                          f"{int(np.sum(~(k > 0)))} entries that are not positive")
+    s = 1.0 / np.sqrt(k)
+    C = M.toarray() if sp.issparse(M) else np.array(M, dtype=float)
+    C *= s[:, None]
+    C *= s[None, :]
+    n = C.shape[0]
+    if upper is None:
+        mu, Y = sla.eigh(C, subset_by_index=[n - n_modes, n - 1], driver="evr", overwrite_a=True,
+                         check_finite=False)
+    else:
+        mu, Y = sla.eigh(C, subset_by_value=[1.0 / upper, np.inf], driver="evr",
+                         overwrite_a=True, check_finite=False)
+    del C
+    keep = mu > 0
+    if upper is None and not np.all(keep):
+        raise SolverError(f"only {int(np.sum(keep))} finite eigenvalues exist (massless DOFs), "
+                          f"{n_modes} asked")
+    mu, Y = mu[keep][::-1], Y[:, keep][:, ::-1]
+    Y *= s[:, None]
+    Y /= np.sqrt(mu)
+    return 1.0 / mu, Y
 
 
 def normalise_modes(phi, M):
@@ -231,9 +268,17 @@ def normalise_modes(phi, M):
     if phi.shape[1] == 0:
         return phi
     mm = np.einsum("ij,ij->j", phi, np.asarray(M @ phi))
-    phi = phi / np.sqrt(np.abs(mm))
+    return _fix_signs(phi / np.sqrt(np.abs(mm)))
+
+
+def _fix_signs(phi) -> np.ndarray:
+    """``phi`` (n, k) float with each column's largest component made positive, in place."""
+    phi = np.asarray(phi, dtype=float)
+    if phi.shape[1] == 0:
+        return phi
     idx = np.argmax(np.abs(phi), axis=0)
-    return phi * np.sign(phi[idx, np.arange(phi.shape[1])])
+    phi *= np.sign(phi[idx, np.arange(phi.shape[1])])
+    return phi
 
 
 def solve_modes(model, n_modes: int | None = 10, shift: float | None = None, lumped: bool = False,

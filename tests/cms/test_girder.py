@@ -45,11 +45,9 @@ def ref(coarse):
 
 
 @pytest.fixture(scope="module")
-def default_run(tmp_path_factory):
+def default_run(coarse_default_run):
     """rebuild-modes with every default (2 workers, no VTU)."""
-    out = tmp_path_factory.mktemp("coarse")
-    res = rebuild_modes(density="coarse", out_dir=out, workers=2, quiet=True, write_vtu=False)
-    return res, cms.read_modes(res.modes_path)
+    return coarse_default_run, cms.read_modes(coarse_default_run.modes_path)
 
 
 def _match(ref, cm, values, f_max=F_MAX):
@@ -217,4 +215,5 @@ def test_regression_coarse_frequencies(default_run):
     res, _ = default_run
     np.testing.assert_allclose(res.freq_hz[: len(REGRESSION_HZ)], REGRESSION_HZ, rtol=2e-6)
     assert res.cms.n_modes == 719
-    assert res.freq_hz[-1] == pytest.approx(29.927260, rel=1e-6)
+    # the top mode carries the interface reduction's error (3e-5 here; test_interface.py)
+    assert res.freq_hz[-1] == pytest.approx(29.928179, rel=1e-6)

@@ -57,7 +57,7 @@ def test_rebuild_writes_contract_and_vtu(run1, plate):
 def test_every_mode_up_to_f_max(run1, plate_full):
     """No fixed count: the modes are every mode of the reduced model below f_max (checked
     against a dense count-based solve of the same super-elements: the same frequencies below
-    f_max, the next one above it). Against the full model they are upper bounds
+    f_max, the next one above it; the same interface reduction). Against the full model they are upper bounds
     (Rayleigh-Ritz); with only 8-9 fixed-interface modes per span below the 60 Hz cut-off on
     this small plate they are within 1 % up to f_max / 2 (measured 0.50 %) and 1-6 % stiff
     near f_max (the cut-off rule of thumb)."""
@@ -66,7 +66,8 @@ def test_every_mode_up_to_f_max(run1, plate_full):
     cm = res.cms
     n = cm.n_modes
     assert cm.freq_hz[-1] <= F_MAX
-    by_count = resolve(cm, n_modes=n + 5, keep_interface=True)
+    by_count = resolve(cm, n_modes=n + 5, keep_interface=True,
+                       interface_cutoff_hz=cm.interface["cutoff_hz"])
     np.testing.assert_allclose(by_count.freq_hz[:n], cm.freq_hz, rtol=1e-9)
     assert by_count.freq_hz[n] > F_MAX
     f_ref = plate_full[0]
