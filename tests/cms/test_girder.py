@@ -17,7 +17,6 @@ import pytest
 import cms
 import meshes
 from cms.parallel import make_mapper
-from cms.pipeline import rebuild_modes
 from cms.synthesis import resolve
 
 from .frame import by_name
