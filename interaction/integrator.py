@@ -22,10 +22,26 @@ remaining error, ``max |dP|`` or, once the iteration contracts linearly at rate 
 extrapolation of the last two steps' forces.  A step that needs more than ``max_iter``
 iterations stops the run and is reported (never a silent result).
 
+The iteration needs the rail displacements of an iterate only at the wheels:
+
+    w = Phi_w q_hat - W P,      W = Phi_w diag(b) Phi_w^T      (wheels x wheels)
+
+``W`` is the modal cross-compliance between the wheels over one step.  On a bridge with one
+track line it comes from a table built once per passage
+(:func:`interaction.integrator_steps.cross_compliance_table`): the mode shapes are cubic on
+each segment, so ``W`` between two wheels is a bicubic in their positions whose 16
+coefficients, one sum over the modes each, are tabulated for every pair of segments within
+a train length; a step then costs 16 products per pair of wheels and the iterations none
+over the modes.  Without the table (track lines with different stations, or stations so
+dense that the table would cost more than the sweeps it saves, see
+:func:`interaction.simulate.use_cross_table`) each iteration sweeps (wheels on the bridge) x
+(modes) twice, for ``w = Phi_w q`` of the iterate and for the update of the modal force
+``Phi_w^T dP``.  Both give the same iterates to rounding.
+
 The residual enters the contact only when it is coupled (``static_correction="coupled"`` of
 :func:`interaction.simulate`; by default it corrects the outputs alone, ``res_G`` empty).
-Without it the Newton Jacobian ``I + diag(H') (A + diag(Gm_kk))`` (A: the vehicles'
-exact wheel compliance blocks, Gm_kk: the modal point compliance under each wheel) is
+Without it the Newton Jacobian ``I + diag(H') (A + diag(W_kk))`` (A: the vehicles'
+exact wheel compliance blocks, W_kk: the modal point compliance under each wheel) is
 block-diagonal and solved vehicle by vehicle; the modal cross-compliance between wheels,
 divided by ~4/dt^2, is left to the iteration (contraction rate ~4e-3 with the paper's train
 on the coarse girder).  Coupled, the wheels couple through ``G``, which is not local
@@ -33,22 +49,27 @@ on the coarse girder).  Coupled, the wheels couple through ``G``, which is not l
 contact (``H' G_kk ~ 1``): a vehicle-by-vehicle iteration would not converge (measured
 spectral radius 0.75-1.01).  Each iteration is then one dense Newton step over all contact
 wheels on the compression form ``F(z) = delta(P(z)) - G_H z`` with ``P = n_c z^1.5``
-(Jacobian ``G_H I + (A + diag(Gm_kk) + G) diag(dP/dz)``): in the force form the tangent
+(Jacobian ``G_H I + (A + diag(W_kk) + G) diag(dP/dz)``): in the force form the tangent
 ``H'`` vanishes at lift-off and the iterates can cycle between contact and lift-off (seen on
 a beam whose residual is 3 times the contact flexibility), in the compression form they do
 not.  The Jacobian is refactored while the forces still move by more than 1 % of P_ref and
 reused (chord) after that, when it no longer changes.
 
-Cost per step is a few sweeps over (wheels on the bridge) x (modes): the spline
-evaluation of the mode shapes (fused with the point compliance, the predictor's modal
-force and the moving constant forces), then two sweeps per iteration.  The residual on the
-outputs adds a 4-station stencil per wheel (:func:`interaction.modal_bridge.stencil`) and
-4 products per wheel and output; coupled, a (wheels x wheels) table per step (16 products per
-pair), its factorisation and a (wheels x wheels) product per iteration.  The spline
-coefficients are passed as float32 (rounding 6e-8 of a shape's amplitude, far below any
-modelling error) to halve the memory traffic of the first sweep; arithmetic is float64.
-:func:`interaction.integrator_numpy.run_numpy` is the same step in plain numpy, the
-reference of the tests and the benchmark.
+Cost per step, with the table: two sweeps over (wheels on the bridge) x (modes), the spline
+evaluation of the mode shapes fused with ``Phi_w q_hat``, and the modal force ``Phi_w^T P``
+of the converged forces, plus 16 products per pair of wheels; without it the spline sweep
+(fused with the point compliance and the predictor's modal force) and two sweeps per
+iteration.  On the reference girder (1,593 modes, the paper's 40 wheels on the bridge,
+2.4 iterations per step) a step takes ~75 us with the table and ~110 us without, the table
+~0.07 s per passage.  The residual on the outputs adds a 4-station stencil per wheel
+(:func:`interaction.residual.stencil`) and 4 products per wheel and output; coupled, a
+(wheels x wheels) table per step (16 products per pair), its factorisation and a
+(wheels x wheels) product per iteration.  The spline coefficients are passed as float32
+(rounding 6e-8 of a shape's amplitude, far below any modelling error) to halve the memory
+traffic of the spline sweep; arithmetic is float64 (float32 mode shapes under the wheels
+were measured: no gain, and accelerations 3e-5 off).
+:func:`interaction.integrator_numpy.run_numpy` is the same step in plain numpy (with ``W``
+formed from the mode shapes), the reference of the tests and the benchmark.
 
 All arrays are passed to :func:`run` in the layout built by :mod:`interaction.simulate`.
 """
@@ -59,24 +80,28 @@ import numpy as np
 from numba import njit
 
 from .contact import hertz_force, hertz_tangent
-from .integrator_steps import locate, solve_small, lu, lu_solve, residual_output
+from .integrator_steps import (cross_compliance, locate, lu, lu_solve, modal_flexibility,
+                               residual_output, shape_row, solve_small)
 from .residual import stencil
 
 
 @njit(cache=True, fastmath=True)
 def run(dt, n_steps, x_front0, speed,
-        omega, xi, line_x, line_c, line_npts, obs_phi, stress_phi,
+        omega, xi, line_x, line_c, line_npts, cross, obs_phi, stress_phi,
         res_x, res_G, res_obs, res_stress,
         veh_ndof, veh_M, veh_C, veh_Kinv, veh_fg, veh_body, veh_u0,
         veh_nw, veh_wheels, wheel_veh, wheel_dof, wheel_off, wheel_G, wheel_nc, wheel_F,
         P0, r, tol, p_ref, max_iter, store_q,
         out_obs_d, out_obs_a, out_stress, out_car_acc, out_P, out_iter, out_q, out_qd):
-    """Time loop.  Returns (status, step): status 0 = done, 1 = contact iteration failed at step.
+    """Time loop.  Returns (status, step): status 0 = done, 1 = contact iteration failed at
+    step, 2 = two wheels further apart than the cross-compliance table reaches.
 
-    ``res_x`` (n_f,), ``res_G`` (n_f, n_f), ``res_obs`` (n_obs, n_f), ``res_stress`` (n_s, n_f):
-    the track line's residual flexibility (:class:`interaction.modal_bridge.ResidualLine`);
-    ``res_x`` empty: no static correction; ``res_G`` empty (0, 0): the outputs only, not the
-    contact."""
+    ``cross`` (n_seg, n_band, 4, 4): the modal cross-compliance table of
+    :func:`interaction.integrator_steps.cross_compliance_table` (one track line only), or
+    empty (0, 1, 4, 4): the iteration in modal space.  ``res_x`` (n_f,), ``res_G`` (n_f, n_f),
+    ``res_obs`` (n_obs, n_f), ``res_stress`` (n_s, n_f): the track line's residual flexibility
+    (:class:`interaction.modal_bridge.ResidualLine`); ``res_x`` empty: no static correction;
+    ``res_G`` empty (0, 0): the outputs only, not the contact."""
     n_m = omega.shape[0]
     n_w = wheel_veh.shape[0]
     n_v = veh_ndof.shape[0]
@@ -90,11 +115,10 @@ def run(dt, n_steps, x_front0, speed,
     qdd = np.zeros(n_m)
     q_hat = np.zeros(n_m)
     q_it = np.zeros(n_m)
-    b = np.empty(n_m)
+    b = modal_flexibility(omega, xi, dt)
     cdamp = np.empty(n_m)
     for j in range(n_m):
         cdamp[j] = 2.0 * xi[j] * omega[j]
-        b[j] = 1.0 / (omega[j] ** 2 + cdamp[j] * a1 + a0)
     fmod = np.zeros(n_m)
     # vehicle state
     u = veh_u0.copy()
@@ -102,16 +126,23 @@ def run(dt, n_steps, x_front0, speed,
     a = np.zeros((n_v, nd_max))
     u_hat = np.zeros((n_v, nd_max))
     rhs = np.zeros(nd_max)
-    # wheels
-    phi = np.zeros((max(n_w, 1), n_m))
-    row = np.zeros(n_m)
+    # wheels; "slots": the contact wheels on the bridge, in wheel order
     n_lines = line_x.shape[0]
+    table = cross.shape[0] > 0
+    n_band = cross.shape[1]
+    phi = np.zeros((max(n_w, 1), n_m))      # mode shapes under the slots
+    row = np.zeros(n_m)
     slot = np.zeros(n_w, dtype=np.int64)
+    kon = np.zeros(n_w, dtype=np.int64)     # slot -> wheel
+    sseg = np.zeros((n_w, n_lines), dtype=np.int64)
+    ssx = np.zeros((n_w, n_lines))
+    wm = np.zeros(n_w)                      # modal rail displacement of a slot
+    Wt = np.zeros((n_w, n_w))               # modal cross-compliance between the slots
     on = np.zeros(n_w, dtype=np.bool_)
     P = P0.copy()
     P_prev = P0.copy()
-    seg_i = np.zeros(line_x.shape[0], dtype=np.int64)
-    seg_s = np.zeros(line_x.shape[0])
+    seg_i = np.zeros(n_lines, dtype=np.int64)
+    seg_s = np.zeros(n_lines)
     dP = np.zeros(n_w)
     w = np.zeros(n_w)
     Gd = np.zeros(n_w)
@@ -171,10 +202,8 @@ def run(dt, n_steps, x_front0, speed,
                 P_prev[k] = P[k]
                 if P[k] > 0.0 and pg > 0.0:
                     P[k] = pg
-        # ---- mode shapes under the wheels.  Contact wheels on the bridge get a row
-        # ("slot") of phi (n_on, n_modes); moving constant forces go straight into q_hat;
-        # the predictor's modal force fmod = Phi^T P and the point compliance Gd are built
-        # on the way.
+        # ---- the wheels on the track lines: moving constant forces go straight into q_hat,
+        # contact wheels on the bridge get a slot
         n_on = 0
         n_rl = 0
         for k in range(n_w):
@@ -192,45 +221,58 @@ def run(dt, n_steps, x_front0, speed,
                     n_rl += 1
             if not on[k]:
                 continue
-            if n_lines == 1 and wheel_veh[k] >= 0:
-                # the common case in one sweep: shape, point compliance, modal force
-                c = line_c[0, seg_i[0]]
-                sx = seg_s[0]
-                g = 0.0
-                pk = P[k]
-                for j in range(n_m):
-                    pj = c[0, j] + sx * (c[1, j] + sx * (c[2, j] + sx * c[3, j]))
-                    phi[n_on, j] = pj
-                    g += pj * pj * b[j]
-                    fmod[j] += pj * pk
-                Gd[k] = g
-                slot[k] = n_on
-                n_on += 1
-                continue
-            for j in range(n_m):
-                row[j] = 0.0
-            for ln in range(n_lines):
-                i = seg_i[ln]
-                if i < 0:
-                    continue
-                sx = seg_s[ln]
-                c = line_c[ln, i]
-                for j in range(n_m):
-                    row[j] += c[0, j] + sx * (c[1, j] + sx * (c[2, j] + sx * c[3, j]))
             if wheel_veh[k] < 0:
+                shape_row(line_c, seg_i, seg_s, row)
                 fk = wheel_F[k]
                 for j in range(n_m):
                     q_hat[j] -= b[j] * row[j] * fk
                 continue
-            g = 0.0
-            pk = P[k]
-            for j in range(n_m):
-                g += row[j] * row[j] * b[j]
-                fmod[j] += row[j] * pk
-                phi[n_on, j] = row[j]
-            Gd[k] = g
+            for ln in range(n_lines):
+                sseg[n_on, ln] = seg_i[ln]
+                ssx[n_on, ln] = seg_s[ln]
             slot[k] = n_on
+            kon[n_on] = k
             n_on += 1
+        # ---- mode shapes under the slots, in one sweep with the rail displacement of q_hat
+        # (the table) or with the point compliance and the predictor's modal force
+        for ia in range(n_on):
+            if n_lines == 1:
+                c = line_c[0, sseg[ia, 0]]
+                sx = ssx[ia, 0]
+                if table:
+                    s = 0.0
+                    for j in range(n_m):
+                        pj = c[0, j] + sx * (c[1, j] + sx * (c[2, j] + sx * c[3, j]))
+                        phi[ia, j] = pj
+                        s += pj * q_hat[j]
+                    wm[ia] = s
+                    continue
+                g = 0.0
+                pk = P[kon[ia]]
+                for j in range(n_m):
+                    pj = c[0, j] + sx * (c[1, j] + sx * (c[2, j] + sx * c[3, j]))
+                    phi[ia, j] = pj
+                    g += pj * pj * b[j]
+                    fmod[j] += pj * pk
+                Gd[kon[ia]] = g
+                continue
+            for ln in range(n_lines):
+                seg_i[ln] = sseg[ia, ln]
+                seg_s[ln] = ssx[ia, ln]
+            shape_row(line_c, seg_i, seg_s, row)
+            g = 0.0
+            pk = P[kon[ia]]
+            for j in range(n_m):
+                pj = row[j]
+                phi[ia, j] = pj
+                g += pj * pj * b[j]
+                fmod[j] += pj * pk
+            Gd[kon[ia]] = g
+        if table:
+            if not cross_compliance(cross, sseg, ssx, n_on, Wt):
+                return 2, n + 1
+            for ia in range(n_on):
+                Gd[kon[ia]] = Wt[ia, ia]
         # ---- residual flexibility between the wheels on the residual line (symmetric);
         # only when the correction is coupled into the contact (res_G not empty)
         n_gw = n_rl if couple else 0
@@ -288,14 +330,22 @@ def run(dt, n_steps, x_front0, speed,
         while it < max_iter and not converged:
             it += 1
             # rail displacement under each wheel for the current P
-            for j in range(n_m):
-                q_it[j] = q_hat[j] - b[j] * fmod[j]
+            if not table:
+                for j in range(n_m):
+                    q_it[j] = q_hat[j] - b[j] * fmod[j]
+                for ia in range(n_on):
+                    s = 0.0
+                    for j in range(n_m):
+                        s += phi[ia, j] * q_it[j]
+                    wm[ia] = s
             for k in range(n_w):
                 sl = slot[k]
                 wk = 0.0
                 if sl >= 0:
-                    for j in range(n_m):
-                        wk += phi[sl, j] * q_it[j]
+                    wk = wm[sl]
+                    if table:
+                        for ib in range(n_on):
+                            wk -= Wt[sl, ib] * P[kon[ib]]
                 ia = rpos[k]
                 if coupled and ia >= 0 and wheel_veh[k] >= 0:
                     wk += wres[k]
@@ -377,12 +427,6 @@ def run(dt, n_steps, x_front0, speed,
                         P[k] = pn
                         if abs(d) > dmax:
                             dmax = abs(d)
-            for k in range(n_w):
-                sl = slot[k]
-                if sl >= 0 and dP[k] != 0.0:
-                    dk = dP[k]
-                    for j in range(n_m):
-                        fmod[j] += phi[sl, j] * dk
             # the chord is as good as Newton once the forces hardly move (H' ~ P^(1/3))
             refactor = dmax > 0.01 * p_ref
             # linear convergence at rate rho: the remaining error is ~ rho/(1-rho) * dmax
@@ -393,11 +437,22 @@ def run(dt, n_steps, x_front0, speed,
                 if rho / (1.0 - rho) * dmax <= tol * p_ref:
                     converged = True
             dmax_prev = dmax
+            if not table:
+                for ia in range(n_on):
+                    d = dP[kon[ia]]
+                    if d != 0.0:
+                        for j in range(n_m):
+                            fmod[j] += phi[ia, j] * d
         if not converged:
             out_iter[n + 1] = it
             return 1, n + 1
         out_iter[n + 1] = it
         # ---- final states for the converged P; Newmark updates
+        if table:
+            for ia in range(n_on):
+                pk = P[kon[ia]]
+                for j in range(n_m):
+                    fmod[j] += phi[ia, j] * pk
         for j in range(n_m):
             qn = q_hat[j] - b[j] * fmod[j]
             an = a0 * (qn - q[j]) - a2 * qd[j] - qdd[j]

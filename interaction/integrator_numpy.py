@@ -1,8 +1,11 @@
 """The plain-numpy twin of the time integrator (:func:`interaction.integrator.run`).
 
 The same Newmark step with the same contact iteration, vectorised per step with numpy and a
-dense Jacobian over all contact wheels: the reference the compiled kernel is tested against
-(to rounding) and measured against in ``benchmarks/bench_interaction.py``.
+dense Jacobian over all contact wheels; the iteration reads the rail displacements
+``w = Phi_w q_hat - W P`` with the modal cross-compliance ``W = Phi_w diag(b) Phi_w^T`` formed
+from the mode shapes under the wheels at every step (the compiled loop reads it from a table
+or sweeps over the modes instead). The reference the compiled kernel is tested against (to
+rounding) and measured against in ``benchmarks/bench_interaction.py``.
 """
 
 from __future__ import annotations
@@ -10,25 +13,27 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from .integrator_steps import modal_flexibility
 from .residual import stencil_weights
 
 __all__ = ["run_numpy"]
 
 
 def run_numpy(dt, n_steps, x_front0, speed,
-              omega, xi, line_x, line_c, line_npts, obs_phi, stress_phi,
+              omega, xi, line_x, line_c, line_npts, cross, obs_phi, stress_phi,
               res_x, res_G, res_obs, res_stress,
               veh_ndof, veh_M, veh_C, veh_Kinv, veh_fg, veh_body, veh_u0,
               veh_nw, veh_wheels, wheel_veh, wheel_dof, wheel_off, wheel_G, wheel_nc, wheel_F,
               P0, r, tol, p_ref, max_iter, store_q,
               out_obs_d, out_obs_a, out_stress, out_car_acc, out_P, out_iter, out_q, out_qd):
-    """Plain-numpy twin of :func:`run` (same step, vectorised per step; dense Jacobian
-    over all contact wheels).  Reference for the speed benchmark and a cross-check."""
+    """Plain-numpy twin of :func:`interaction.integrator.run` (same step, vectorised per step;
+    dense Jacobian over all contact wheels; ``cross`` is not read, ``W`` is formed from the
+    mode shapes).  Reference for the speed benchmark and a cross-check."""
     n_m = omega.shape[0]
     n_v = veh_ndof.shape[0]
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     cdamp = 2.0 * xi * omega
-    b = 1.0 / (omega**2 + cdamp * a1 + a0)
+    b = modal_flexibility(omega, xi, dt)
     q, qd, qdd = np.zeros(n_m), np.zeros(n_m), np.zeros(n_m)
     u, v, a = veh_u0.copy(), np.zeros_like(veh_u0), np.zeros_like(veh_u0)
     c = np.flatnonzero(wheel_veh >= 0)
@@ -72,17 +77,18 @@ def run_numpy(dt, n_steps, x_front0, speed,
             + np.einsum("vij,vj->vi", veh_C, a1 * u + v)
         u_hat = np.einsum("vij,vj->vi", veh_Kinv, rhs)
         phic = phi[c]
-        Gd = (phic**2) @ b
+        w0 = phic @ q_hat
+        Wc = (phic * b) @ phic.T                  # the modal cross-compliance of the wheels
+        Gd = np.diag(Wc)
         Pc, Pp = P[c], P_prev[c]
         P_prev[c] = Pc
         pg = 2.0 * Pc - Pp
         Pc = np.where((Pc > 0) & (pg > 0), pg, Pc)
-        fmod = phic.T @ Pc
         it, converged, dmax_prev, lu, refactor = 0, c.size == 0, 0.0, None, True
         coupled = bool(n_res) and res_G.size > 0 and bool(np.any(j0[c] >= 0))
         while it < max_iter and not converged:
             it += 1
-            w = phic @ (q_hat - b * fmod) + wres - Gcc @ Pc
+            w = w0 - Wc @ Pc + wres - Gcc @ Pc
             delta = w + r[n + 1, c] - (u_hat[cv, cd] + A @ Pc)
             pos = delta > 0
             dpos = np.where(pos, delta, 0.0)
@@ -101,7 +107,6 @@ def run_numpy(dt, n_steps, x_front0, speed,
             Pn = np.maximum(Pc + step, 0.0)
             dP = Pn - Pc
             Pc = Pn
-            fmod = fmod + phic.T @ dP
             dmax = np.abs(dP).max()
             refactor = dmax > 0.01 * p_ref
             converged = dmax <= tol * p_ref
@@ -113,7 +118,7 @@ def run_numpy(dt, n_steps, x_front0, speed,
         if not converged:
             return 1, n + 1
         P[c] = Pc
-        qn = q_hat - b * fmod
+        qn = q_hat - b * (phic.T @ Pc)
         an = a0 * (qn - q) - a2 * qd - qdd
         qd, qdd, q = qd + 0.5 * dt * (qdd + an), an, qn
         un = u_hat.copy()

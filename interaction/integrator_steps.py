@@ -1,15 +1,18 @@
-"""Small compiled pieces of the time step (:func:`interaction.integrator.run`): locating a
-wheel on the track lines, the dense solves of the contact Newton step, the residual
-correction of an output.
+"""Small pieces of the time step (:func:`interaction.integrator.run`): locating a wheel on
+the track lines, the mode shapes at a position, the modal flexibility per step, the modal
+cross-compliance between wheels (its table and its evaluation), the dense solves of the
+contact Newton step, the residual correction of an output.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from threadpoolctl import threadpool_limits
 
 
-__all__ = ['locate', 'solve_small', 'back_substitute', 'lu', 'lu_solve', 'residual_output']
+__all__ = ['locate', 'shape_row', 'modal_flexibility', 'cross_compliance', 'cross_compliance_table',
+           'cross_band', 'solve_small', 'back_substitute', 'lu', 'lu_solve', 'residual_output']
 
 
 @njit(cache=True)
@@ -106,3 +109,166 @@ def residual_output(res_y, o, rl, n_rl, rj0, rw, P, wheel_veh, wheel_F):
         for pa in range(4):
             s += rw[ka, pa] * res_y[o, ja + pa] * fk
     return s
+
+
+@njit(cache=True)
+def modal_flexibility(omega, xi, dt):
+    """Newmark (average acceleration) flexibility of each mode, ``b_j`` (per unit modal mass).
+
+    ``q_j = q_hat_j - b_j f_j`` for a modal force ``f_j`` in a step of ``dt``, with
+    ``b_j = 1 / (omega_j^2 + 2 xi_j omega_j (2/dt) + 4/dt^2)`` (the effective stiffness of
+    Newmark's average-acceleration rule; Chopra, *Dynamics of Structures*, sec. 5.4).
+
+    Parameters
+    ----------
+    omega : ndarray, shape (n_modes,)
+        Circular frequencies, rad/s.
+    xi : ndarray, shape (n_modes,)
+        Damping ratios.
+    dt : float
+        Time step, s.
+
+    Returns
+    -------
+    ndarray, shape (n_modes,)
+        s^2 (m/N for mass-normalised modes).
+
+    Examples
+    --------
+    >>> float(modal_flexibility(np.zeros(1), np.zeros(1), 0.002)[0])   # a free mode: dt^2/4
+    1e-06
+    """
+    n = omega.shape[0]
+    b = np.empty(n)
+    for j in range(n):
+        b[j] = 1.0 / (omega[j] ** 2 + 2.0 * xi[j] * omega[j] * (2.0 / dt) + 4.0 / (dt * dt))
+    return b
+
+
+@njit(cache=True, fastmath=True)
+def shape_row(line_c, seg_i, seg_s, row):
+    """Mode shapes at one position, summed over the track lines it is on (``seg_i >= 0``)."""
+    for j in range(row.shape[0]):
+        row[j] = 0.0
+    for ln in range(line_c.shape[0]):
+        i = seg_i[ln]
+        if i < 0:
+            continue
+        sx = seg_s[ln]
+        c = line_c[ln, i]
+        for j in range(row.shape[0]):
+            row[j] += c[0, j] + sx * (c[1, j] + sx * (c[2, j] + sx * c[3, j]))
+
+
+@njit(cache=True, fastmath=True)
+def cross_compliance(cross, seg, sx, n, W):
+    """Modal cross-compliance ``W[a, b] = sum_j phi_j(x_a) b_j phi_j(x_b)`` of n wheels.
+
+    Wheel ``a`` is at ``sx[a, 0]`` into segment ``seg[a, 0]`` of the one track line;
+    ``cross`` is the table of :func:`cross_compliance_table`. Both wheels' segments are
+    cubics, so the sum is the bicubic ``sum_(p,r) s_a^p T[p, r] s_b^r`` of the table's
+    block of the two segments (16 products per pair instead of a sweep over the modes).
+    Writes ``W[:n, :n]``; returns False when two segments are further apart than the table
+    reaches."""
+    n_band = cross.shape[1]
+    for ia in range(n):
+        sa = seg[ia, 0]
+        xa1 = sx[ia, 0]
+        xa2 = xa1 * xa1
+        xa3 = xa2 * xa1
+        for ib in range(ia, n):
+            sb = seg[ib, 0]
+            xb1 = sx[ib, 0]
+            xb2 = xb1 * xb1
+            xb3 = xb2 * xb1
+            if sa <= sb:
+                d = sb - sa
+                s0 = sa
+                u1, u2, u3, v1, v2, v3 = xa1, xa2, xa3, xb1, xb2, xb3
+            else:
+                d = sa - sb
+                s0 = sb
+                u1, u2, u3, v1, v2, v3 = xb1, xb2, xb3, xa1, xa2, xa3
+            if d >= n_band:
+                return False
+            T = cross[s0, d]
+            g = (T[0, 0] + T[0, 1] * v1 + T[0, 2] * v2 + T[0, 3] * v3) \
+                + u1 * (T[1, 0] + T[1, 1] * v1 + T[1, 2] * v2 + T[1, 3] * v3) \
+                + u2 * (T[2, 0] + T[2, 1] * v1 + T[2, 2] * v2 + T[2, 3] * v3) \
+                + u3 * (T[3, 0] + T[3, 1] * v1 + T[3, 2] * v2 + T[3, 3] * v3)
+            W[ia, ib] = g
+            W[ib, ia] = g
+    return True
+
+
+def cross_band(line_x, line_npts, reach):
+    """Segments of the first track line within ``reach`` (m) of one another: the band of
+    :func:`cross_compliance_table` (1 + the largest index difference).
+
+    Examples
+    --------
+    >>> cross_band(np.linspace(0.0, 10.0, 11)[None], np.array([11]), 2.5)
+    4
+    """
+    npt = int(line_npts[0])
+    xs = line_x[0, :npt]
+    n_seg = npt - 1
+    # the last segment a wheel up to `reach` beyond the end of segment s can be on
+    last = np.minimum(np.searchsorted(xs, xs[1:] + reach, side="right") - 1, n_seg - 1)
+    return int(np.max(last - np.arange(n_seg))) + 1
+
+
+def cross_compliance_table(line_x, line_c, line_npts, b, reach, block=64):
+    """Table of the modal cross-compliance between the segments of one track line.
+
+    ``T[s, d, p, r] = sum_j c_p,j(s) b_j c_r,j(s + d)``: with the mode shapes cubic on each
+    segment (``phi_j = sum_p c_p,j s^p``), the compliance between two wheels is the bicubic
+    ``sum_(p,r) s_a^p T[s_a, s_b - s_a, p, r] s_b^r`` (:func:`cross_compliance`). Only the
+    segment pairs within ``reach`` of each other are kept (the band), built by matrix
+    products over blocks of segments, on one BLAS thread (measured on the reference girder,
+    1,593 modes: 0.074 s on one thread, 0.34 s on two with the second core busy; a sweep
+    runs its passages on both cores anyway).
+
+    Parameters
+    ----------
+    line_x : ndarray, shape (1, n_pts_max)
+        Stations of the one track line, m (padded with +inf).
+    line_c : ndarray, shape (1, n_pts_max - 1, 4, n_modes)
+        Its spline coefficients (:meth:`interaction.modal_bridge.ModalBridge.track_lines`).
+    line_npts : ndarray of int, shape (1,)
+    b : ndarray, shape (n_modes,)
+        Modal flexibility per step (:func:`modal_flexibility`), s^2.
+    reach : float
+        Largest distance between two wheels, m.
+    block : int
+        Segments per matrix product.
+
+    Returns
+    -------
+    ndarray, shape (n_seg, n_band, 4, 4)
+        m/N (per unit modal mass and the units of ``b``).
+
+    Examples
+    --------
+    >>> x = np.linspace(0.0, 3.0, 4)[None]
+    >>> c = np.zeros((1, 3, 4, 2)); c[0, :, 0] = [1.0, 2.0]       # two constant modes
+    >>> T = cross_compliance_table(x, c, np.array([4]), np.array([1.0, 0.5]), 0.5)
+    >>> T.shape, float(T[0, 1, 0, 0])                            # 1*1*1 + 2*0.5*2
+    ((3, 2, 4, 4), 3.0)
+    """
+    n_seg = int(line_npts[0]) - 1
+    n_band = cross_band(line_x, line_npts, reach)
+    n_m = line_c.shape[-1]
+    F = line_c[0, :n_seg].reshape(n_seg * 4, n_m).astype(np.float64)
+    Fb = F * b
+    T = np.zeros((n_seg, n_band, 4, 4))
+    with threadpool_limits(limits=1, user_api="blas"):
+        for s0 in range(0, n_seg, block):
+            s1 = min(n_seg, s0 + block)
+            e = min(n_seg, s1 - 1 + n_band)
+            G = Fb[4 * s0:4 * s1] @ F[4 * s0:4 * e].T
+            for s in range(s0, s1):
+                i = s - s0
+                nb = min(n_band, n_seg - s)
+                T[s, :nb] = G[4 * i:4 * i + 4, 4 * i:4 * (i + nb)].reshape(4, nb, 4).transpose(1, 0, 2)
+    return T

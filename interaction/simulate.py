@@ -36,6 +36,7 @@ import time
 import numpy as np
 
 from . import integrator
+from .integrator_steps import cross_band, cross_compliance_table, modal_flexibility
 from .contact import hertz_tangent, static_compression
 from .errors import ConvergenceError, SimulationInputError
 from .modal_bridge import ModalBridge
@@ -162,11 +163,47 @@ class PreparedRun:
 
 STATIC_CORRECTION = ("outputs", "coupled", "off")
 
+# The cross-compliance table pays when it costs less than the sweeps over the modes it saves.
+# Measured on the reference girder (1,593 modes, one thread, the paper's train): the table
+# costs 0.5 ns per (segment pair of its band, plus 64 of a block) x mode; it saves 0.5 ns per
+# (step x contact wheel on the bridge x mode) at 2.4 iterations per step (75 against 107 us
+# per step with the whole train on the bridge), and about half of the train is on the bridge
+# over a passage: break-even at ~2 segment pairs per (step x contact wheel); TABLE_COST = 3
+# keeps the sweeps where fewer iterations per step would leave the table's gain in doubt.
+TABLE_COST = 3.0
+TABLE_MAX_BYTES = 2**29
+
+
+def use_cross_table(n_seg, n_band, n_steps, n_contact, n_lines):
+    """Whether :func:`interaction.integrator.run` gets the cross-compliance table.
+
+    One track line only (the table pairs the segments of one line), and only when the table
+    (``n_seg x n_band`` blocks of 16 sums over the modes, built in blocks of 64 segments)
+    costs less than the sweeps over the modes it saves (one per iteration and contact wheel),
+    with the measured ratio ``TABLE_COST``, and holds at most ``TABLE_MAX_BYTES``.
+
+    Examples
+    --------
+    >>> use_cross_table(426, 152, 54584, 40, 1)       # the reference girder, the paper's train
+    True
+    >>> use_cross_table(2799, 1961, 54584, 40, 1)     # 0.25 m stations: sweep the modes
+    False
+    """
+    if n_lines != 1 or n_contact == 0:
+        return False
+    if n_seg * n_band * 128 > TABLE_MAX_BYTES:
+        return False
+    return TABLE_COST * n_seg * (n_band + 64) <= n_steps * n_contact
+
 
 def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=None, t_end=None,
                 run_in=None, rail_weights=None, tol=1e-7, max_iter=30, store_modal=False,
-                static_correction="outputs"):
-    """Validate the inputs of :func:`simulate` and build the integrator's arrays."""
+                static_correction="outputs", cross_table=None):
+    """Validate the inputs of :func:`simulate` and build the integrator's arrays.
+
+    ``cross_table``: give the integrator the table of the modal cross-compliance between the
+    wheels (True), sweep the modes in every iteration instead (False), or choose by
+    :func:`use_cross_table` (None); the iterates are the same to rounding."""
     t_wall = time.perf_counter()
     if static_correction not in STATIC_CORRECTION:
         raise SimulationInputError(f"static_correction: expected one of {list(STATIC_CORRECTION)}, "
@@ -187,6 +224,8 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
         raise SimulationInputError(f"tol: expected a positive tolerance, got {tol!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise SimulationInputError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
+    if cross_table not in (None, True, False):
+        raise SimulationInputError(f"cross_table: expected None, True or False, got {cross_table!r}")
     L_train = train.length
     if run_in is None:
         run_in = L_train + DEFAULT_LEAD
@@ -308,8 +347,23 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
     nq = n_steps + 1 if store_modal else 0
     out_q = np.zeros((nq, n_m))
     out_qd = np.zeros((nq, n_m))
+    # ---- the modal cross-compliance table (one track line)
+    spread = float(np.ptp(wheel_off[:k])) if k else 0.0
+    reach = spread + 1e-6 * (1.0 + spread)           # rounding of the wheel positions
+    n_band = cross_band(line_x, line_npts, reach)
+    if cross_table is None:
+        cross_table = use_cross_table(int(line_npts[0]) - 1, n_band, n_steps, k, line_x.shape[0])
+    if cross_table and line_x.shape[0] != 1:
+        raise SimulationInputError(f"cross_table: the table needs one track line, the rails give "
+                                   f"{line_x.shape[0]} (different stations)")
+    if cross_table and k:
+        cross = cross_compliance_table(line_x, line_c, line_npts,
+                                       modal_flexibility(bridge.omega, bridge.damping_ratio, dt),
+                                       reach)
+    else:
+        cross = np.zeros((0, 1, 4, 4))
     args = (dt, n_steps, x_head0, speed, bridge.omega, bridge.damping_ratio, line_x, line_c,
-        line_npts, bridge.obs_phi, bridge.stress_phi, *res_args, veh_ndof, veh_M, veh_C, veh_Kinv, veh_fg,
+        line_npts, cross, bridge.obs_phi, bridge.stress_phi, *res_args, veh_ndof, veh_M, veh_C, veh_Kinv, veh_fg,
         veh_body, veh_u0, veh_nw, veh_wheels, wheel_veh, wheel_dof, wheel_off, wheel_G, wheel_nc,
         wheel_F, P0, r, float(tol), p_ref, int(max_iter), bool(store_modal),
         out_obs_d, out_obs_a, out_stress, out_car, out_P, out_it, out_q, out_qd)
@@ -326,6 +380,10 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
 def _finish(run: PreparedRun, status: int, step: int) -> Result:
     """Turn the integrator's outputs into a Result (or raise ConvergenceError)."""
     r = run
+    if status == 2:
+        # prepare_run sizes the table to the train, so this is a broken invariant, not input
+        raise RuntimeError(f"cross-compliance table: two wheels at step {step} are further apart "
+                           "than its band")
     if status != 0:
         xs = r.x_head0 + r.speed * step * r.dt
         raise ConvergenceError(f"contact iteration did not converge at step {step} "
