@@ -166,7 +166,7 @@ def cross_compliance(cross, seg, sx, n, W):
 
     Wheel ``a`` is at ``sx[a, 0]`` into segment ``seg[a, 0]`` of the one track line;
     ``cross`` is the table of :func:`cross_compliance_table`. Both wheels' segments are
-    cubics, so the sum is the bicubic ``sum_(p,r) s_a^p T[p, r] s_b^r`` of the table's
+    cubics, so the sum is the bicubic ``sum_(p,r) s_lo^p T[p, r] s_hi^r`` of the table's
     block of the two segments (16 products per pair instead of a sweep over the modes).
     Writes ``W[:n, :n]``; returns False when two segments are further apart than the table
     reaches."""
@@ -181,17 +181,17 @@ def cross_compliance(cross, seg, sx, n, W):
             xb1 = sx[ib, 0]
             xb2 = xb1 * xb1
             xb3 = xb2 * xb1
-            if sa <= sb:
-                d = sb - sa
-                s0 = sa
-                u1, u2, u3, v1, v2, v3 = xa1, xa2, xa3, xb1, xb2, xb3
-            else:
+            if sa >= sb:
                 d = sa - sb
-                s0 = sb
+                s_hi = sa
                 u1, u2, u3, v1, v2, v3 = xb1, xb2, xb3, xa1, xa2, xa3
+            else:
+                d = sb - sa
+                s_hi = sb
+                u1, u2, u3, v1, v2, v3 = xa1, xa2, xa3, xb1, xb2, xb3
             if d >= n_band:
                 return False
-            T = cross[s0, d]
+            T = cross[s_hi, d]
             g = (T[0, 0] + T[0, 1] * v1 + T[0, 2] * v2 + T[0, 3] * v3) \
                 + u1 * (T[1, 0] + T[1, 1] * v1 + T[1, 2] * v2 + T[1, 3] * v3) \
                 + u2 * (T[2, 0] + T[2, 1] * v1 + T[2, 2] * v2 + T[2, 3] * v3) \
@@ -221,13 +221,15 @@ def cross_band(line_x, line_npts, reach):
 def cross_compliance_table(line_x, line_c, line_npts, b, reach, block=64):
     """Table of the modal cross-compliance between the segments of one track line.
 
-    ``T[s, d, p, r] = sum_j c_p,j(s) b_j c_r,j(s + d)``: with the mode shapes cubic on each
-    segment (``phi_j = sum_p c_p,j s^p``), the compliance between two wheels is the bicubic
-    ``sum_(p,r) s_a^p T[s_a, s_b - s_a, p, r] s_b^r`` (:func:`cross_compliance`). Only the
-    segment pairs within ``reach`` of each other are kept (the band), built by matrix
-    products over blocks of segments, on one BLAS thread (measured on the reference girder,
-    1,593 modes: 0.074 s on one thread, 0.34 s on two with the second core busy; a sweep
-    runs its passages on both cores anyway).
+    ``T[s, d, p, r] = sum_j c_p,j(s - d) b_j c_r,j(s)``: with the mode shapes cubic on each
+    segment (``phi_j = sum_p c_p,j s^p``), the compliance between two wheels on segments
+    ``s_lo <= s_hi`` is the bicubic ``sum_(p,r) s_lo^p T[s_hi, s_hi - s_lo, p, r] s_hi^r``
+    (:func:`cross_compliance`). Only the segment pairs within ``reach`` of each other are kept
+    (the band), indexed by the higher segment: a train runs towards higher segments with its
+    first wheel first, so the pairs of one wheel with those behind it are read from one row.
+    Built by matrix products over blocks of segments, on one BLAS thread (measured on the
+    reference girder, 1,593 modes: 0.074 s on one thread, 0.34 s on two with the second core
+    busy; a sweep runs its passages on both cores anyway).
 
     Parameters
     ----------
@@ -246,14 +248,14 @@ def cross_compliance_table(line_x, line_c, line_npts, b, reach, block=64):
     Returns
     -------
     ndarray, shape (n_seg, n_band, 4, 4)
-        m/N (per unit modal mass and the units of ``b``).
+        m/N (per unit modal mass and the units of ``b``); zero where ``d > s``.
 
     Examples
     --------
     >>> x = np.linspace(0.0, 3.0, 4)[None]
     >>> c = np.zeros((1, 3, 4, 2)); c[0, :, 0] = [1.0, 2.0]       # two constant modes
     >>> T = cross_compliance_table(x, c, np.array([4]), np.array([1.0, 0.5]), 0.5)
-    >>> T.shape, float(T[0, 1, 0, 0])                            # 1*1*1 + 2*0.5*2
+    >>> T.shape, float(T[1, 1, 0, 0])                            # 1*1*1 + 2*0.5*2
     ((3, 2, 4, 4), 3.0)
     """
     n_seg = int(line_npts[0]) - 1
@@ -265,10 +267,12 @@ def cross_compliance_table(line_x, line_c, line_npts, b, reach, block=64):
     with threadpool_limits(limits=1, user_api="blas"):
         for s0 in range(0, n_seg, block):
             s1 = min(n_seg, s0 + block)
-            e = min(n_seg, s1 - 1 + n_band)
-            G = Fb[4 * s0:4 * s1] @ F[4 * s0:4 * e].T
+            lo = max(0, s0 - n_band + 1)
+            # rows: the lower segments lo..s1-1, columns: the higher segments s0..s1-1
+            G = Fb[4 * lo:4 * s1] @ F[4 * s0:4 * s1].T
             for s in range(s0, s1):
-                i = s - s0
-                nb = min(n_band, n_seg - s)
-                T[s, :nb] = G[4 * i:4 * i + 4, 4 * i:4 * (i + nb)].reshape(4, nb, 4).transpose(1, 0, 2)
+                nb = min(n_band, s + 1)
+                i = s - lo
+                rows = G[4 * (i - nb + 1):4 * (i + 1), 4 * (s - s0):4 * (s - s0) + 4]
+                T[s, :nb] = rows.reshape(nb, 4, 4)[::-1]
     return T

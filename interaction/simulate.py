@@ -347,6 +347,9 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
     nq = n_steps + 1 if store_modal else 0
     out_q = np.zeros((nq, n_m))
     out_qd = np.zeros((nq, n_m))
+    # rows with the modes contiguous: the loop over the modes of each output is a unit-stride sweep
+    out_rows = (np.ascontiguousarray(bridge.obs_phi, dtype=float),
+                np.ascontiguousarray(bridge.stress_phi, dtype=float))
     # ---- the modal cross-compliance table (one track line)
     spread = float(np.ptp(wheel_off[:k])) if k else 0.0
     reach = spread + 1e-6 * (1.0 + spread)           # rounding of the wheel positions
@@ -363,7 +366,7 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
     else:
         cross = np.zeros((0, 1, 4, 4))
     args = (dt, n_steps, x_head0, speed, bridge.omega, bridge.damping_ratio, line_x, line_c,
-        line_npts, cross, bridge.obs_phi, bridge.stress_phi, *res_args, veh_ndof, veh_M, veh_C, veh_Kinv, veh_fg,
+        line_npts, cross, *out_rows, *res_args, veh_ndof, veh_M, veh_C, veh_Kinv, veh_fg,
         veh_body, veh_u0, veh_nw, veh_wheels, wheel_veh, wheel_dof, wheel_off, wheel_G, wheel_nc,
         wheel_F, P0, r, float(tol), p_ref, int(max_iter), bool(store_modal),
         out_obs_d, out_obs_a, out_stress, out_car, out_P, out_it, out_q, out_qd)
