@@ -144,7 +144,7 @@ def _as_index(boundary, n: int, name: str) -> np.ndarray:
 def craig_bampton(K, M, boundary, n_modes: int | None = None, dofs=None, keep_psi: bool = True,
                   name: str = "substructure", chunk: int = 64, cutoff_hz: float | None = None,
                   max_modes: int | None = None, recover=None, loads=None,
-                  guess: int = 64, method: str = "auto") -> SuperElement:
+                  guess: int = 64, method: str = "auto", fixed_modes=None) -> SuperElement:
     """Reduce a substructure by the fixed-interface (Craig-Bampton) method.
 
     Parameters
@@ -175,7 +175,13 @@ def craig_bampton(K, M, boundary, n_modes: int | None = None, dofs=None, keep_ps
     guess : int
         With ``cutoff_hz``: first guess of the mode count (the solver extends it).
     method : {"auto", "dense", "block", "arpack"}
-        The fixed-interface eigen-solver (:func:`fem.solvers.eigen_modes`).
+        The fixed-interface eigen-solver (:func:`fem.solvers.eigen_modes`); "dense" also
+        applies the interior mass as a dense array (a small, dense-blocked interior such as an
+        assembly of super-elements, where sparse products are the slow part).
+    fixed_modes : tuple (lam, phi), optional
+        The fixed-interface modes, already solved: ``lam`` (k,) rad^2/s^2 ascending, ``phi``
+        (n_i, k) ``M_ii``-normalised on the interior rows in ascending order (a structured
+        solve, :func:`cms.twolevel.reduce_two_level`); no eigen-solve here.
 
     Returns
     -------
@@ -240,9 +246,17 @@ def craig_bampton(K, M, boundary, n_modes: int | None = None, dofs=None, keep_ps
     # the eigen-solve first: its Krylov basis is the largest array, the constraint modes are
     # not needed until the reduction (a lower peak of memory)
     t = time.perf_counter()
-    lam, phi = _fixed_interface_modes(Kii, Mii, fac, n_modes, cutoff_hz, max_modes, guess, name,
-                                      method)
+    if fixed_modes is not None:
+        lam, phi = (np.asarray(a, dtype=float) for a in fixed_modes)
+        if phi.shape != (n_i, len(lam)):
+            raise CMSInputError(f"{name}: fixed_modes phi has shape {phi.shape}, expected "
+                                f"({n_i}, {len(lam)})")
+    else:
+        lam, phi = _fixed_interface_modes(Kii, Mii, fac, n_modes, cutoff_hz, max_modes, guess,
+                                          name, method)
     n_modes = len(lam)
+    if method == "dense":
+        Mii = Mii.toarray()
     timings["eigen"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -12,6 +12,11 @@ of a few thousand coordinates). This is the two-level form of automated multi-le
 substructuring (Bennighof & Lehoucq, SIAM J. Sci. Comput. 25 (2004) 2084-2106; Kaplan's
 thesis, UT Austin 2001).
 
+Level 2's eigen-solve uses the structure of the assembled segments (:func:`level2_modes`):
+their stiffness is diagonal but for the cut sections, which enter through their
+characteristic constraint modes (:mod:`cms.interface`), so no factor and no triangular solve
+is needed; its constraint modes and mass products run on dense arrays.
+
 Exactness. Both levels use exact constraint modes, so the span super-element keeps the exact
 static condensation of the span onto its interface (its boundary stiffness equals that of a
 one-level reduction to rounding), and the fixed-interface flexibility at the recovery DOFs
@@ -31,10 +36,19 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from fem.errors import SolverError
+from fem.solvers import eigen_modes
+
 from .craig_bampton import SuperElement, craig_bampton
+from .errors import ModeCountError
+from .interface import reduce_interface
 from .linalg import factorize, solve_chunked
 from .partition import Substructure, substructure_matrices
-from .superelements import assemble_superelements
+from .superelements import ReducedModel, assemble_superelements
+
+LEVEL2_INTERFACE_FACTOR = 10.0
+"""Level 2's eigen-solve keeps the characteristic constraint modes of the segment cuts up to
+this times the span's cut-off (:func:`level2_modes`)."""
 
 
 def segments(model, sub: Substructure, n_segments: int) -> list[Substructure]:
@@ -90,7 +104,8 @@ def segments(model, sub: Substructure, n_segments: int) -> list[Substructure]:
 
 def reduce_two_level(model, sub: Substructure, n_segments: int, cutoff_hz: float,
                      segment_cutoff_hz: float, assemble=None, max_modes: int | None = None,
-                     recover=None, loads=None) -> SuperElement:
+                     recover=None, loads=None,
+                     interface_factor: float = LEVEL2_INTERFACE_FACTOR) -> SuperElement:
     """Craig-Bampton reduction of ``sub`` through ``n_segments`` segments (module docstring).
 
     Parameters
@@ -108,6 +123,9 @@ def reduce_two_level(model, sub: Substructure, n_segments: int, cutoff_hz: float
     recover, loads : array_like int, optional
         Local DOF indices (into ``sub.dofs``) of the recovery and load DOFs, as for
         :func:`cms.craig_bampton.craig_bampton`.
+    interface_factor : float
+        Level 2's eigen-solve sees the segments' cut sections through their characteristic
+        constraint modes up to this times ``cutoff_hz`` (:func:`level2_modes`).
 
     Returns
     -------
@@ -129,11 +147,16 @@ def reduce_two_level(model, sub: Substructure, n_segments: int, cutoff_hz: float
     red = assemble_superelements(ses)
     # level 2: boundary = the span's interface, interior = cut DOFs + segment modal coordinates
     bpos = red.rows_of(sub.boundary)
-    top = craig_bampton(red.K, red.M, bpos, None, keep_psi=True, name=sub.name,
-                        cutoff_hz=cutoff_hz, max_modes=max_modes, method="dense")
     mask = np.ones(red.n, bool)
     mask[bpos] = False
     inner = np.flatnonzero(mask)                 # level-2 interior, rows of top.psi / top.phi_i
+    t = time.perf_counter()
+    fixed = level2_modes(red, inner, cutoff_hz, interface_factor * cutoff_hz, max_modes,
+                         sub.name)
+    t_l2 = time.perf_counter() - t
+    top = craig_bampton(red.K, red.M, bpos, None, keep_psi=True, name=sub.name,
+                        cutoff_hz=cutoff_hz, max_modes=max_modes, method="dense",
+                        fixed_modes=fixed)
     pos2 = np.full(red.n, -1)
     pos2[inner] = np.arange(len(inner))
     interior = np.setdiff1d(sub.dofs, sub.boundary)
@@ -199,7 +222,49 @@ def reduce_two_level(model, sub: Substructure, n_segments: int, cutoff_hz: float
             rec.update(load_local=np.searchsorted(sub.dofs, lw), rec_G=G)
     se2 = SuperElement(top.K, top.M, sub.boundary.copy(), interior, top.freq_hz, phi, None,
                        sub.name, {"total": time.perf_counter() - t0, "assemble": t_asm,
-                                  "segments": len(segs),
+                                  "segments": len(segs), "level2_eigen": t_l2,
                                   "segment_modes": int(sum(s.n_q for s in ses))},
                        max(top.residual, max(s.residual for s in ses)), float(cutoff_hz), **rec)
     return se2
+
+
+def level2_modes(red, inner, cutoff_hz: float, interface_cutoff_hz: float,
+                 max_modes: int | None = None, name: str = "span"):
+    """The span's fixed-interface modes from the assembled segments, by structure.
+
+    With the span's interface held, the level-2 interior is the segments' cut DOFs ``c`` and
+    their modal coordinates ``q``: ``K_ii = diag(K_cc, Lambda)`` (``K_cq = 0``: exact
+    constraint modes) and ``M_ii = [[M_cc, M_cq], [M_qc, I]]``, the structure of an assembled
+    Craig-Bampton model. So the cuts are reduced to their characteristic constraint modes
+    (:func:`cms.interface.reduce_interface`) and the modes come from the factor-free dense
+    solve of a diagonal stiffness; the modes are Rayleigh-Ritz values (upper bounds) of the
+    unreduced level-2 problem.
+
+    Parameters
+    ----------
+    red : ReducedModel -- the assembled segments (cut and span-interface DOFs, then modal).
+    inner : ndarray (n_i,) int -- rows of ``red`` of the level-2 interior, ascending (the cut
+        DOFs first, as physical rows precede modal rows).
+    cutoff_hz : float -- every mode up to it, Hz.
+    interface_cutoff_hz : float -- CC modes of the cuts up to it, Hz.
+    max_modes : int, optional -- bound on the modes (memory); more raise ``ModeCountError``.
+    name : str
+
+    Returns
+    -------
+    (lam, phi) : ndarray (k,), ndarray (n_i, k), ``phi^T M_ii phi = I``.
+    """
+    n_cut = int(np.sum(inner < red.n_phys))
+    Kii = red.K[inner][:, inner].tocsr()
+    Mii = red.M[inner][:, inner].tocsr()
+    sub_red = ReducedModel(Kii, Mii, red.phys_dofs[inner[:n_cut]], [], [])
+    cc = reduce_interface(sub_red, interface_cutoff_hz)
+    try:
+        lam, Y, _ = eigen_modes(cc.K, cc.M, upper=(2.0 * np.pi * float(cutoff_hz)) ** 2,
+                                method="dense", shift=0.0, max_modes=max_modes)
+    except SolverError as exc:
+        if "lie below upper" in str(exc):
+            raise ModeCountError(f"{name}: more than {max_modes} fixed-interface modes lie below "
+                                 f"the cut-off {cutoff_hz:.4g} Hz") from None
+        raise
+    return lam, cc.expand(Y)

@@ -77,8 +77,9 @@ def test_fixed_interface_modes_are_close_upper_bounds(span):
     rel = two.freq_hz[:n] / one.freq_hz[:n] - 1
     assert rel.min() > -1e-7                      # Rayleigh-Ritz: from above
     low = one.freq_hz[:n] < CUT / 3
-    # measured 2.0e-4 below 15 Hz, 2.9e-3 at 15-30 Hz, 9.4e-3 at 30-45 Hz (4 segments of
-    # ~2,200 interior DOFs, level-1 cut-off 90 Hz)
+    # measured 2.0e-4 below 15 Hz, 3.0e-3 at 15-30 Hz, 9.5e-3 at 30-45 Hz (4 segments of
+    # ~2,200 interior DOFs, level-1 cut-off 90 Hz, the cuts' CC modes to 450 Hz at level 2;
+    # with every cut DOF: 2.0e-4, 2.9e-3, 9.4e-3)
     assert rel[low].max() < 4e-4, rel[low].max()
     K, M = substructure_matrices(model, sub)
     i = sub.interior_local
