@@ -138,6 +138,10 @@ def run(dt, n_steps, x_front0, speed,
     ssx = np.zeros((n_w, n_lines))
     wm = np.zeros(n_w)                      # modal rail displacement of a slot
     Wt = np.zeros((n_w, n_w))               # modal cross-compliance between the slots
+    n_pair = n_w if table else 0             # its polynomials per pair of wheels
+    pair_seg = np.full((n_pair, n_pair, 2), -1, dtype=np.int64)
+    pair_d0 = np.zeros((n_pair, n_pair))
+    pair_poly = np.zeros((n_pair, n_pair, 7))
     on = np.zeros(n_w, dtype=np.bool_)
     P = P0.copy()
     P_prev = P0.copy()
@@ -269,7 +273,8 @@ def run(dt, n_steps, x_front0, speed,
                 fmod[j] += pj * pk
             Gd[kon[ia]] = g
         if table:
-            if not cross_compliance(cross, sseg, ssx, n_on, Wt):
+            if not cross_compliance(cross, kon, sseg, ssx, n_on, speed * t1, Wt, pair_seg, pair_d0,
+                                    pair_poly):
                 return 2, n + 1
             for ia in range(n_on):
                 Gd[kon[ia]] = Wt[ia, ia]

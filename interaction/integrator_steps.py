@@ -12,7 +12,7 @@ from threadpoolctl import threadpool_limits
 
 
 __all__ = ['locate', 'shape_row', 'modal_flexibility', 'cross_compliance', 'cross_compliance_table',
-           'cross_band', 'solve_small', 'back_substitute', 'lu', 'lu_solve', 'residual_output']
+           'cross_band', 'bicubic_in_distance', 'solve_small', 'back_substitute', 'lu', 'lu_solve', 'residual_output']
 
 
 @njit(cache=True)
@@ -161,44 +161,86 @@ def shape_row(line_c, seg_i, seg_s, row):
 
 
 @njit(cache=True, fastmath=True)
-def cross_compliance(cross, seg, sx, n, W):
+def cross_compliance(cross, wheel, seg, sx, n, dist, W, pair_seg, pair_d0, pair_poly):
     """Modal cross-compliance ``W[a, b] = sum_j phi_j(x_a) b_j phi_j(x_b)`` of n wheels.
 
-    Wheel ``a`` is at ``sx[a, 0]`` into segment ``seg[a, 0]`` of the one track line;
-    ``cross`` is the table of :func:`cross_compliance_table`. Both wheels' segments are
-    cubics, so the sum is the bicubic ``sum_(p,r) s_lo^p T[p, r] s_hi^r`` of the table's
-    block of the two segments (16 products per pair instead of a sweep over the modes).
-    Writes ``W[:n, :n]``; returns False when two segments are further apart than the table
-    reaches."""
+    Wheel ``a`` (number ``wheel[a]`` of the train) is at ``sx[a, 0]`` into segment
+    ``seg[a, 0]`` of the one track line; ``cross`` is the table of
+    :func:`cross_compliance_table`. Both wheels' segments are cubics, so the sum is the
+    bicubic ``sum_(p,r) s_lo^p T[p, r] s_hi^r`` of the table's block of the two segments.
+    The wheels move together (``s = s_0 + dist - d_0``, ``dist`` the distance travelled, m),
+    so while both stay on their segments the bicubic is a polynomial of degree 6 in ``dist``:
+    its coefficients are kept per pair of wheels (``pair_poly`` (n_w, n_w, 7), ``pair_seg``
+    (n_w, n_w, 2) the segments they hold for, -1 initially, ``pair_d0`` (n_w, n_w) their
+    origin) and rebuilt when a wheel of the pair enters another segment; a step costs
+    6 products per pair. Writes ``W[:n, :n]``; returns False when two segments are further
+    apart than the table reaches.
+
+    Examples
+    --------
+    >>> T = np.zeros((3, 2, 4, 4)); T[1, 1, 0, 1] = 1.0      # W = s_hi between segments 0, 1
+    >>> W, ps, pd, pp = np.zeros((2, 2)), np.full((2, 2, 2), -1), np.zeros((2, 2)), np.zeros((2, 2, 7))
+    >>> seg = np.array([[1], [0]])
+    >>> ok = cross_compliance(T, np.arange(2), seg, np.array([[0.25], [0.75]]), 2, 0.0, W, ps, pd, pp)
+    >>> ok = cross_compliance(T, np.arange(2), seg, np.array([[0.5], [1.0]]), 2, 0.25, W, ps, pd, pp)
+    >>> float(W[0, 1]), int(ps[0, 1, 0])                  # the held polynomial, moved 0.25 m
+    (0.5, 1)
+    """
     n_band = cross.shape[1]
     for ia in range(n):
+        ka = wheel[ia]
         sa = seg[ia, 0]
-        xa1 = sx[ia, 0]
-        xa2 = xa1 * xa1
-        xa3 = xa2 * xa1
         for ib in range(ia, n):
+            kb = wheel[ib]
             sb = seg[ib, 0]
-            xb1 = sx[ib, 0]
-            xb2 = xb1 * xb1
-            xb3 = xb2 * xb1
-            if sa >= sb:
-                d = sa - sb
-                s_hi = sa
-                u1, u2, u3, v1, v2, v3 = xb1, xb2, xb3, xa1, xa2, xa3
-            else:
-                d = sb - sa
-                s_hi = sb
-                u1, u2, u3, v1, v2, v3 = xa1, xa2, xa3, xb1, xb2, xb3
-            if d >= n_band:
-                return False
-            T = cross[s_hi, d]
-            g = (T[0, 0] + T[0, 1] * v1 + T[0, 2] * v2 + T[0, 3] * v3) \
-                + u1 * (T[1, 0] + T[1, 1] * v1 + T[1, 2] * v2 + T[1, 3] * v3) \
-                + u2 * (T[2, 0] + T[2, 1] * v1 + T[2, 2] * v2 + T[2, 3] * v3) \
-                + u3 * (T[3, 0] + T[3, 1] * v1 + T[3, 2] * v2 + T[3, 3] * v3)
+            if pair_seg[ka, kb, 0] != sa or pair_seg[ka, kb, 1] != sb:
+                if sa >= sb:
+                    d = sa - sb
+                    s_hi = sa
+                    lo = sx[ib, 0]
+                    hi = sx[ia, 0]
+                else:
+                    d = sb - sa
+                    s_hi = sb
+                    lo = sx[ia, 0]
+                    hi = sx[ib, 0]
+                if d >= n_band:
+                    return False
+                bicubic_in_distance(cross[s_hi, d], lo, hi, pair_poly[ka, kb])
+                pair_seg[ka, kb, 0] = sa
+                pair_seg[ka, kb, 1] = sb
+                pair_d0[ka, kb] = dist
+            c = pair_poly[ka, kb]
+            t = dist - pair_d0[ka, kb]
+            g = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * (c[5] + t * c[6])))))
             W[ia, ib] = g
             W[ib, ia] = g
     return True
+
+
+@njit(cache=True)
+def bicubic_in_distance(T, lo, hi, out):
+    """Coefficients of ``sum_(p,r) (lo + t)^p T[p, r] (hi + t)^r`` in powers of t (7)."""
+    # (x + t)^p in powers of t: binomial rows
+    U = np.zeros((4, 4))
+    V = np.zeros((4, 4))
+    for p in range(4):
+        for i in range(p + 1):
+            binom = 1.0
+            for m in range(i):
+                binom = binom * (p - m) / (m + 1)
+            U[p, i] = binom * lo ** (p - i)
+            V[p, i] = binom * hi ** (p - i)
+    for m in range(7):
+        out[m] = 0.0
+    for p in range(4):
+        for r in range(4):
+            tpr = T[p, r]
+            if tpr == 0.0:
+                continue
+            for i in range(p + 1):
+                for k in range(r + 1):
+                    out[i + k] += tpr * U[p, i] * V[r, k]
 
 
 def cross_band(line_x, line_npts, reach):

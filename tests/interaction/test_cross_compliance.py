@@ -25,25 +25,41 @@ def two_span(**kw):
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_table_is_the_sum_over_the_modes(dtype):
+    """Five wheels moving together over 300 steps of 2 cm (they change segments on the way):
+    the polynomials held per pair against the sum over the modes of the spline shapes at the
+    same positions (the same cubics, the products in another order: measured 1.8e-15 of the
+    largest; 1e-14 leaves room for another order of the rounding)."""
     b = two_span()
     X, C, npts = b.track_lines(dtype=dtype)
     bj = modal_flexibility(b.omega, b.damping_ratio, 5e-4)
     reach = 12.0
     T = cross_compliance_table(X, C, npts, bj, reach)
-    x = np.array([3.3, 7.05, 9.999, 14.2, 15.0])         # within 12 m of one another
+    x0 = np.array([15.0, 14.2, 9.999, 7.05, 3.3])         # within 12 m of one another
     xs = X[0, : npts[0]]
-    seg = np.searchsorted(xs, x, side="right") - 1
-    W = np.zeros((x.size, x.size))
-    assert cross_compliance(T, seg[:, None], (x - xs[seg])[:, None], x.size, W)
-    phi = eval_lines(X, C.astype(float), npts, x)
-    ref = (phi * bj) @ phi.T
-    # the same float64 products summed in another order: measured 2e-16 of the largest
-    np.testing.assert_allclose(W, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    n = x0.size
+    W = np.zeros((n, n))
+    ps, pd, pp = np.full((n, n, 2), -1), np.zeros((n, n)), np.zeros((n, n, 7))
+    worst, refreshed = 0.0, 0
+    for step in range(300):
+        dist = 0.02 * step
+        x = x0 + dist
+        seg = np.searchsorted(xs, x, side="right") - 1
+        held = ps.copy()
+        assert cross_compliance(T, np.arange(n), seg[:, None], (x - xs[seg])[:, None], n, dist,
+                                W, ps, pd, pp)
+        refreshed += int(np.any(ps != held))
+        phi = eval_lines(X, C.astype(float), npts, x)
+        ref = (phi * bj) @ phi.T
+        worst = max(worst, np.abs(W - ref).max() / np.abs(ref).max())
+    assert worst < 1e-14
+    assert 10 < refreshed < 300              # held between segment changes: measured 89 rebuilds
     assert np.abs(ref - np.diag(np.diag(ref))).max() > 0.05 * np.abs(ref).max()   # not local
     # two wheels further apart than the band: reported, not read out of bounds
-    far = np.array([1.0, 1.0 + reach + 2 * (xs[1] - xs[0])])
+    far = np.array([1.0 + reach + 2 * (xs[1] - xs[0]), 1.0])
     sf = np.searchsorted(xs, far, side="right") - 1
-    assert not cross_compliance(T, sf[:, None], (far - xs[sf])[:, None], 2, np.zeros((2, 2)))
+    assert not cross_compliance(T, np.arange(2), sf[:, None], (far - xs[sf])[:, None], 2, 0.0,
+                                np.zeros((2, 2)), np.full((2, 2, 2), -1), np.zeros((2, 2)),
+                                np.zeros((2, 2, 7)))
 
 
 def test_band_covers_the_reach():
