@@ -17,11 +17,15 @@ Cases: a full passage of the paper's 250 m train at 125 km/h (the slowest, longe
 study) with German low-disturbance irregularity (1-80 m, the study's band), after a warm-up
 compile: (1) the modes without the correction (``static_correction="off"``), (2) with it on
 the outputs (the default), (3) coupled into the contact, (4) the filtered basis
-(:meth:`ModalBridge.filtered`) with the default correction. Reference method: the numpy twin
-(:func:`interaction.integrator_numpy.run_numpy`) on the same prepared arrays, the same first
-``--numpy-steps`` steps with the whole train on the bridge, timed in the same run, against the
-compiled loop on those steps. Wall times inflate when other jobs share the 2 cores; CPU times
-much less: both are printed with the load average.
+(:meth:`ModalBridge.filtered`) with the default correction, (5) the same without the
+cross-compliance table (``prepare_run(..., cross_table=False)``: the contact iteration sweeps
+the modes; on the synthetic bridge's 0.25 m stations the table is not used by default, see
+:func:`interaction.simulate.use_cross_table`). Reference method: the numpy twin
+(:func:`interaction.integrator_numpy.run_numpy`, one BLAS thread like the compiled loop) on the
+same prepared arrays, the same first ``--numpy-steps`` steps with the whole train on the
+bridge, timed in the same run, against the compiled loop on those steps. Wall times inflate
+when other jobs share the 2 cores; CPU times much less: both are printed with the load
+average.
 
 ``--filter-sweep``: the filter's effect on a study's maxima instead. The study's scenario (the
 paper's train, 15 speeds 125-405 km/h, German low irregularity 1-80 m, seed 1, rail on pads,
@@ -44,6 +48,7 @@ import warnings
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from threadpoolctl import threadpool_limits
 
 import interaction as ia
 from interaction import integrator, integrator_numpy
@@ -169,22 +174,36 @@ def main():
     irr = ia.Irregularity.german("low", length=1200.0, seed=1, wavelengths=(1.0, 80.0))
     v = args.speed_kmh / 3.6
     filt = bridge.filtered(args.min_participation)
-    cases = [("modes only", bridge, "off"), ("correction on the outputs", bridge, "outputs"),
-             ("correction coupled", bridge, "coupled"),
-             (f"filtered (p >= {args.min_participation:g}), outputs", filt, "outputs")]
+    cases = [("modes only", bridge, "off", None), ("correction on the outputs", bridge, "outputs", None),
+             ("correction coupled", bridge, "coupled", None),
+             (f"filtered (p >= {args.min_participation:g}), outputs", filt, "outputs", None)]
 
     rows, results = [], {}
     load0 = os.getloadavg()[0]
-    for name, b, sc in cases:
-        ia.simulate(b, train, v, irr, t_end=0.05, static_correction=sc)   # compile; splines
+
+    def passage(b, sc, cross_table=None, **kw):
+        """simulate(), with the choice of the cross-compliance table made explicit."""
+        run = prepare_run(b, train, v, irr, static_correction=sc, cross_table=cross_table, **kw)
+        return run, integrator.run(*run.args)
+
+    for name, b, sc, use in cases + [(f"{cases[3][0]}, no table", filt, "outputs", False)]:
+        passage(b, sc, use, t_end=0.05)                     # compile; splines
         fresh = pickle.loads(pickle.dumps(b))               # a sweep worker's copy
         with PeakRSS() as pk:
             c0 = time.process_time()
-            res = ia.simulate(fresh, train, v, irr, static_correction=sc)
+            if use is None:
+                res = ia.simulate(fresh, train, v, irr, static_correction=sc)
+            else:
+                run, (status, _) = passage(fresh, sc, use)
+                assert status == 0
+                res = None
             cpu = time.process_time() - c0
-        n = res.meta["n_steps"]
-        results[name] = res
-        rows.append([name, b.n_modes, n, f"{res.mean_iterations:.2f}", f"{pk.wall:.2f}",
+        if res is None:
+            n, it = run.n_steps, run.out_it[1:].mean()
+        else:
+            n, it = res.meta["n_steps"], res.mean_iterations
+            results[name] = res
+        rows.append([name, b.n_modes, n, f"{it:.2f}", f"{pk.wall:.2f}",
                      f"{cpu:.2f}", f"{1e6 * cpu / n:.1f}", f"{pk.peak / 2**20:.0f}"])
 
     # the reference method: the same steps, whole train on the bridge, both implementations
@@ -194,13 +213,14 @@ def main():
         a[1] = n
         a[2] = b.x_start + train.length + 50.0     # leading wheel position at t = 0
         t0, c0 = time.perf_counter(), time.process_time()
-        status, _ = fn(*a)
+        with threadpool_limits(limits=1, user_api="blas"):
+            status, _ = fn(*a)
         assert status == 0
         return time.perf_counter() - t0, time.process_time() - c0, run.out_P[: n + 1].copy()
 
     n_np = args.numpy_steps
     ref = []
-    for name, b, sc in cases[:3]:
+    for name, b, sc, _ in cases[:3]:
         t_nb, c_nb, P_nb = stretch(integrator.run, b, sc, n_np)
         t_np, c_np, P_np = stretch(integrator_numpy.run_numpy, b, sc, n_np)
         dP = np.abs(P_nb - P_np).max() / np.abs(P_nb).max()
@@ -214,6 +234,9 @@ def main():
           f"(built in {t_build:.1f} s); filtered: {filt.n_modes} modes")
     print(f"train: {train.name}, {len(train.vehicles)} cars, {train.n_wheels} wheels, "
           f"{train.length:.1f} m; {args.speed_kmh:.0f} km/h; German low irregularity 1-80 m")
+    tab = prepare_run(filt, train, v, irr).args[9]
+    print("cross-compliance table (default choice): " + (f"{tab.shape[0]} segments x {tab.shape[1]} "
+          f"in the band, {tab.nbytes / 2**20:.1f} MB" if tab.shape[0] else "not used"))
     print(f"machine: {os.cpu_count()} cores, load average {load0:.1f} before, {load1:.1f} after "
           "(wall inflates when other jobs share the cores)")
     print()

@@ -81,8 +81,8 @@ from numba import njit
 
 from .contact import hertz_force, hertz_tangent
 from .integrator_steps import (cross_compliance, locate, lu, lu_solve, modal_flexibility,
-                               residual_output, shape_row, solve_small)
-from .residual import stencil
+                               residual_output, segment, shape_row, solve_small)
+from .residual import stencil_in
 
 
 @njit(cache=True, fastmath=True)
@@ -145,8 +145,10 @@ def run(dt, n_steps, x_front0, speed,
     on = np.zeros(n_w, dtype=np.bool_)
     P = P0.copy()
     P_prev = P0.copy()
-    seg_i = np.zeros(n_lines, dtype=np.int64)
-    seg_s = np.zeros(n_lines)
+    wseg = np.full((n_w, n_lines), -1, dtype=np.int64)     # each wheel's segments
+    wsx = np.zeros((n_w, n_lines))
+    tseg = np.zeros(n_lines, dtype=np.int64)                # scratch: one slot's segments
+    tsx = np.zeros(n_lines)
     dP = np.zeros(n_w)
     w = np.zeros(n_w)
     Gd = np.zeros(n_w)
@@ -161,6 +163,7 @@ def run(dt, n_steps, x_front0, speed,
     n_res = res_x.shape[0]
     couple = res_G.shape[0] > 0
     rj0 = np.full(n_w, -1, dtype=np.int64)
+    rseg = np.full(n_w, -1, dtype=np.int64)
     rw = np.zeros((max(n_w, 1), 4))
     cst = np.empty(3)
     rl = np.zeros(n_w, dtype=np.int64)       # wheels on the residual line
@@ -212,13 +215,17 @@ def run(dt, n_steps, x_front0, speed,
         n_rl = 0
         for k in range(n_w):
             xk = xf + wheel_off[k]
+            seg_i = wseg[k]
+            seg_s = wsx[k]
             on[k] = locate(xk, line_x, line_npts, seg_i, seg_s)
             Gd[k] = 0.0
             slot[k] = -1
             rpos[k] = -1
             wres[k] = 0.0
             if n_res > 0:
-                rj0[k] = stencil(res_x, n_res, xk, rw[k], cst)
+                ir = segment(res_x, n_res, xk, rseg[k])
+                rseg[k] = ir
+                rj0[k] = stencil_in(res_x, n_res, xk, ir, rw[k], cst) if ir >= 0 else -1
                 if rj0[k] >= 0:
                     rl[n_rl] = k
                     rpos[k] = n_rl
@@ -261,9 +268,9 @@ def run(dt, n_steps, x_front0, speed,
                 Gd[kon[ia]] = g
                 continue
             for ln in range(n_lines):
-                seg_i[ln] = sseg[ia, ln]
-                seg_s[ln] = ssx[ia, ln]
-            shape_row(line_c, seg_i, seg_s, row)
+                tseg[ln] = sseg[ia, ln]
+                tsx[ln] = ssx[ia, ln]
+            shape_row(line_c, tseg, tsx, row)
             g = 0.0
             pk = P[kon[ia]]
             for j in range(n_m):

@@ -11,30 +11,52 @@ from numba import njit
 from threadpoolctl import threadpool_limits
 
 
-__all__ = ['locate', 'shape_row', 'modal_flexibility', 'cross_compliance', 'cross_compliance_table',
+__all__ = ['segment', 'locate', 'shape_row', 'modal_flexibility', 'cross_compliance', 'cross_compliance_table',
            'cross_band', 'bicubic_in_distance', 'solve_small', 'back_substitute', 'lu', 'lu_solve', 'residual_output']
+
+
+@njit(cache=True)
+def segment(xs, n, x, i):
+    """Segment of ``x`` on the stations ``xs[:n]``: the largest ``i <= n - 2`` with
+    ``xs[i] <= x``, -1 outside ``[xs[0], xs[n-1]]``.
+
+    ``i`` on entry is a guess (the segment of a previous position, or -1): a position at most
+    one segment beyond it is found without a search (a wheel moves by a fraction of a segment
+    per step).
+
+    Examples
+    --------
+    >>> xs = np.arange(5.0)
+    >>> int(segment(xs, 5, 2.5, -1)), int(segment(xs, 5, 2.5, 1)), int(segment(xs, 5, 4.0, 3))
+    (2, 2, 3)
+    """
+    if x < xs[0] or x > xs[n - 1]:
+        return -1
+    if 0 <= i <= n - 2 and xs[i] <= x:
+        if i == n - 2 or x < xs[i + 1]:
+            return i
+        if i == n - 3 or x < xs[i + 2]:
+            return i + 1
+    i = np.searchsorted(xs[:n], x, side="right") - 1
+    if i > n - 2:
+        i = n - 2
+    return max(i, 0)
 
 
 @njit(cache=True)
 def locate(x, line_x, line_npts, seg_i, seg_s):
     """Segment index and local abscissa of x on every track line (-1: off that line).
 
+    ``seg_i`` holds on entry the segments of a previous position (or -1), see :func:`segment`.
     Returns True if x is on the bridge (on at least one line)."""
     on = False
     for ln in range(line_x.shape[0]):
-        npt = line_npts[ln]
-        xs = line_x[ln]
-        if x < xs[0] or x > xs[npt - 1]:
-            seg_i[ln] = -1
+        i = segment(line_x[ln], line_npts[ln], x, seg_i[ln])
+        seg_i[ln] = i
+        if i < 0:
             continue
         on = True
-        i = np.searchsorted(xs[:npt], x, side="right") - 1
-        if i > npt - 2:
-            i = npt - 2
-        if i < 0:
-            i = 0
-        seg_i[ln] = i
-        seg_s[ln] = x - xs[i]
+        seg_s[ln] = x - line_x[ln, i]
     return on
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["ResidualLine", "stencil", "stencil_weights", "interpolation_matrix", "combine_rails"]
+__all__ = ["ResidualLine", "stencil", "stencil_in", "stencil_weights", "interpolation_matrix", "combine_rails"]
 
 
 @njit(cache=True)
@@ -63,7 +63,8 @@ def stencil(xs, n, x, w, c):
 
     Writes ``w[0:4]``, the weights of the stations ``j0 .. j0+3``, and returns ``j0``; -1 when
     ``x`` is outside ``[xs[0], xs[n-1]]``. ``c`` is a scratch array of 3. See
-    :func:`stencil_weights` (the same for many points).
+    :func:`stencil_weights` (the same for many points) and :func:`stencil_in` (the same on a
+    known segment).
 
     Examples
     --------
@@ -78,6 +79,19 @@ def stencil(xs, n, x, w, c):
         i = n - 2
     if i < 0:
         i = 0
+    return stencil_in(xs, n, x, i, w, c)
+
+
+@njit(cache=True)
+def stencil_in(xs, n, x, i, w, c):
+    """:func:`stencil` for ``x`` on the segment ``[xs[i], xs[i+1]]`` (``0 <= i <= n - 2``).
+
+    Examples
+    --------
+    >>> w, c = np.zeros(4), np.zeros(3)
+    >>> int(stencil_in(np.arange(6.0), 6, 2.5, 2, w, c)), w.tolist()
+    (1, [-0.0625, 0.5625, 0.5625, -0.0625])
+    """
     j0 = i - 1
     if j0 > n - 4:
         j0 = n - 4
