@@ -174,7 +174,8 @@ def main():
     irr = ia.Irregularity.german("low", length=1200.0, seed=1, wavelengths=(1.0, 80.0))
     v = args.speed_kmh / 3.6
     filt = bridge.filtered(args.min_participation)
-    cases = [("modes only", bridge, "off", None), ("correction on the outputs", bridge, "outputs", None),
+    cases = [("modes only", bridge, "off", None),
+             ("correction on the outputs", bridge, "outputs", None),
              ("correction coupled", bridge, "coupled", None),
              (f"filtered (p >= {args.min_participation:g}), outputs", filt, "outputs", None)]
 
@@ -234,9 +235,10 @@ def main():
           f"(built in {t_build:.1f} s); filtered: {filt.n_modes} modes")
     print(f"train: {train.name}, {len(train.vehicles)} cars, {train.n_wheels} wheels, "
           f"{train.length:.1f} m; {args.speed_kmh:.0f} km/h; German low irregularity 1-80 m")
-    tab = prepare_run(filt, train, v, irr).args[9]
-    print("cross-compliance table (default choice): " + (f"{tab.shape[0]} segments x {tab.shape[1]} "
-          f"in the band, {tab.nbytes / 2**20:.1f} MB" if tab.shape[0] else "not used"))
+    tab = prepare_run(filt, train, v, irr).cross
+    print("cross-compliance table (default choice): "
+          + (f"{tab.shape[0]} segments x {tab.shape[1]} in the band, {tab.nbytes / 2**20:.1f} MB"
+             if tab.shape[0] else "not used"))
     print(f"machine: {os.cpu_count()} cores, load average {load0:.1f} before, {load1:.1f} after "
           "(wall inflates when other jobs share the cores)")
     print()

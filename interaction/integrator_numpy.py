@@ -33,7 +33,7 @@ def run_numpy(dt, n_steps, x_front0, speed,
     n_v = veh_ndof.shape[0]
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     cdamp = 2.0 * xi * omega
-    b = modal_flexibility(omega, xi, dt)
+    b = modal_flexibility.py_func(omega, xi, dt)
     q, qd, qdd = np.zeros(n_m), np.zeros(n_m), np.zeros(n_m)
     u, v, a = veh_u0.copy(), np.zeros_like(veh_u0), np.zeros_like(veh_u0)
     c = np.flatnonzero(wheel_veh >= 0)

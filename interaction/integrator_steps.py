@@ -11,8 +11,9 @@ from numba import njit
 from threadpoolctl import threadpool_limits
 
 
-__all__ = ['segment', 'locate', 'shape_row', 'modal_flexibility', 'cross_compliance', 'cross_compliance_table',
-           'cross_band', 'bicubic_in_distance', 'solve_small', 'back_substitute', 'lu', 'lu_solve', 'residual_output']
+__all__ = ['segment', 'locate', 'shape_row', 'modal_flexibility', 'cross_compliance',
+           'cross_compliance_table', 'cross_band', 'bicubic_in_distance', 'solve_small',
+           'back_substitute', 'lu', 'lu_solve', 'residual_output']
 
 
 @njit(cache=True)
@@ -155,16 +156,15 @@ def modal_flexibility(omega, xi, dt):
     ndarray, shape (n_modes,)
         s^2 (m/N for mass-normalised modes).
 
+    The compiled loop calls it compiled; set-up code calls ``modal_flexibility.py_func`` (the
+    same array expression in numpy, without loading the compiled version).
+
     Examples
     --------
     >>> float(modal_flexibility(np.zeros(1), np.zeros(1), 0.002)[0])   # a free mode: dt^2/4
     1e-06
     """
-    n = omega.shape[0]
-    b = np.empty(n)
-    for j in range(n):
-        b[j] = 1.0 / (omega[j] ** 2 + 2.0 * xi[j] * omega[j] * (2.0 / dt) + 4.0 / (dt * dt))
-    return b
+    return 1.0 / (omega**2 + 2.0 * xi * omega * (2.0 / dt) + 4.0 / (dt * dt))
 
 
 @njit(cache=True, fastmath=True)
@@ -201,10 +201,10 @@ def cross_compliance(cross, wheel, seg, sx, n, dist, W, pair_seg, pair_d0, pair_
     Examples
     --------
     >>> T = np.zeros((3, 2, 4, 4)); T[1, 1, 0, 1] = 1.0      # W = s_hi between segments 0, 1
-    >>> W, ps, pd, pp = np.zeros((2, 2)), np.full((2, 2, 2), -1), np.zeros((2, 2)), np.zeros((2, 2, 7))
-    >>> seg = np.array([[1], [0]])
-    >>> ok = cross_compliance(T, np.arange(2), seg, np.array([[0.25], [0.75]]), 2, 0.0, W, ps, pd, pp)
-    >>> ok = cross_compliance(T, np.arange(2), seg, np.array([[0.5], [1.0]]), 2, 0.25, W, ps, pd, pp)
+    >>> W, pd, pp = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2, 7))
+    >>> ps, k, seg = np.full((2, 2, 2), -1), np.arange(2), np.array([[1], [0]])
+    >>> ok = cross_compliance(T, k, seg, np.array([[0.25], [0.75]]), 2, 0.0, W, ps, pd, pp)
+    >>> ok = cross_compliance(T, k, seg, np.array([[0.5], [1.0]]), 2, 0.25, W, ps, pd, pp)
     >>> float(W[0, 1]), int(ps[0, 1, 0])                  # the held polynomial, moved 0.25 m
     (0.5, 1)
     """
@@ -240,29 +240,44 @@ def cross_compliance(cross, wheel, seg, sx, n, dist, W, pair_seg, pair_d0, pair_
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def bicubic_in_distance(T, lo, hi, out):
-    """Coefficients of ``sum_(p,r) (lo + t)^p T[p, r] (hi + t)^r`` in powers of t (7)."""
-    # (x + t)^p in powers of t: binomial rows
-    U = np.zeros((4, 4))
+    """Coefficients of ``sum_(p,r) (lo + t)^p T[p, r] (hi + t)^r`` in powers of t (7).
+
+    Examples
+    --------
+    >>> out = np.zeros(7)
+    >>> bicubic_in_distance(np.eye(4), 1.0, 2.0, out)      # sum_p ((1 + t)(2 + t))^p
+    >>> out.tolist()
+    [15.0, 51.0, 80.0, 69.0, 34.0, 9.0, 1.0]
+    """
+    # (x + t)^p = sum_i binom(p, i) x^(p-i) t^i
     V = np.zeros((4, 4))
-    for p in range(4):
-        for i in range(p + 1):
-            binom = 1.0
-            for m in range(i):
-                binom = binom * (p - m) / (m + 1)
-            U[p, i] = binom * lo ** (p - i)
-            V[p, i] = binom * hi ** (p - i)
+    U = np.zeros((4, 4))
+    h2 = hi * hi
+    l2 = lo * lo
+    V[0, 0] = 1.0
+    V[1, 0], V[1, 1] = hi, 1.0
+    V[2, 0], V[2, 1], V[2, 2] = h2, 2.0 * hi, 1.0
+    V[3, 0], V[3, 1], V[3, 2], V[3, 3] = h2 * hi, 3.0 * h2, 3.0 * hi, 1.0
+    U[0, 0] = 1.0
+    U[1, 0], U[1, 1] = lo, 1.0
+    U[2, 0], U[2, 1], U[2, 2] = l2, 2.0 * lo, 1.0
+    U[3, 0], U[3, 1], U[3, 2], U[3, 3] = l2 * lo, 3.0 * l2, 3.0 * lo, 1.0
     for m in range(7):
         out[m] = 0.0
     for p in range(4):
-        for r in range(4):
-            tpr = T[p, r]
-            if tpr == 0.0:
-                continue
-            for i in range(p + 1):
-                for k in range(r + 1):
-                    out[i + k] += tpr * U[p, i] * V[r, k]
+        # t_p(t) = sum_r T[p, r] (hi + t)^r, then out += (lo + t)^p t_p(t)
+        tp0 = T[p, 0] + T[p, 1] * V[1, 0] + T[p, 2] * V[2, 0] + T[p, 3] * V[3, 0]
+        tp1 = T[p, 1] + T[p, 2] * V[2, 1] + T[p, 3] * V[3, 1]
+        tp2 = T[p, 2] + T[p, 3] * V[3, 2]
+        tp3 = T[p, 3]
+        for i in range(p + 1):
+            u = U[p, i]
+            out[i] += u * tp0
+            out[i + 1] += u * tp1
+            out[i + 2] += u * tp2
+            out[i + 3] += u * tp3
 
 
 def cross_band(line_x, line_npts, reach):

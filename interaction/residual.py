@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["ResidualLine", "stencil", "stencil_in", "stencil_weights", "interpolation_matrix", "combine_rails"]
+__all__ = ["ResidualLine", "stencil", "stencil_in", "stencil_weights", "interpolation_matrix",
+           "combine_rails"]
 
 
 @njit(cache=True)

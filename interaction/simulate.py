@@ -225,7 +225,8 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise SimulationInputError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
     if cross_table not in (None, True, False):
-        raise SimulationInputError(f"cross_table: expected None, True or False, got {cross_table!r}")
+        raise SimulationInputError(f"cross_table: expected None, True or False, "
+                                   f"got {cross_table!r}")
     L_train = train.length
     if run_in is None:
         run_in = L_train + DEFAULT_LEAD
@@ -360,9 +361,8 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
         raise SimulationInputError(f"cross_table: the table needs one track line, the rails give "
                                    f"{line_x.shape[0]} (different stations)")
     if cross_table and k:
-        cross = cross_compliance_table(line_x, line_c, line_npts,
-                                       modal_flexibility(bridge.omega, bridge.damping_ratio, dt),
-                                       reach)
+        bj = modal_flexibility.py_func(bridge.omega, bridge.damping_ratio, dt)
+        cross = cross_compliance_table(line_x, line_c, line_npts, bj, reach)
     else:
         cross = np.zeros((0, 1, 4, 4))
     args = (dt, n_steps, x_head0, speed, bridge.omega, bridge.damping_ratio, line_x, line_c,
@@ -370,7 +370,8 @@ def prepare_run(bridge, train, speed, irregularity=None, *, dt=None, t_after=Non
         veh_body, veh_u0, veh_nw, veh_wheels, wheel_veh, wheel_dof, wheel_off, wheel_G, wheel_nc,
         wheel_F, P0, r, float(tol), p_ref, int(max_iter), bool(store_modal),
         out_obs_d, out_obs_a, out_stress, out_car, out_P, out_it, out_q, out_qd)
-    return PreparedRun(args=args, bridge=bridge, train=train, speed=speed, dt=dt, n_steps=n_steps,
+    return PreparedRun(args=args, cross=cross, bridge=bridge, train=train, speed=speed, dt=dt,
+                       n_steps=n_steps,
                        static_correction=static_correction if res is not None else "off",
                        run_in=run_in, t_after=t_after, x_head0=x_head0, x0=x0, tol=tol,
                        max_iter=max_iter, irregularity=irregularity, t=t, x_front=x_front, P0=P0,

@@ -82,7 +82,7 @@ def passage(paper_car, sc, table, fn=integrator.run, n=1800):
                      forces=[8e4, 8e4], name="mixed")
     irr = ia.Irregularity.german("low", length=300.0, seed=3, wavelengths=(2.0, 80.0))
     run = prepare_run(b, train, 150 / 3.6, irr, static_correction=sc, cross_table=table)
-    assert (run.args[9].shape[0] > 0) == table
+    assert (run.cross.shape[0] > 0) == table
     a = list(run.args)
     a[1] = n
     assert fn(*a)[0] == 0
@@ -110,14 +110,16 @@ def test_kernel_reports_a_table_shorter_than_the_train(paper_car):
     train = ia.Train.of_cars(paper_car, 2, 25.0)
     run = prepare_run(b, train, 30.0, cross_table=True)
     a = list(run.args)
-    a[9] = np.ascontiguousarray(a[9][:, :1])                      # the segment itself only
+    i = next(i for i, x in enumerate(a) if x is run.cross)
+    a[i] = np.ascontiguousarray(run.cross[:, :1])                  # the segment itself only
     status, step = integrator.run(*a)
     assert status == 2 and 0 < step < run.n_steps
 
 
 def test_cross_table_option_and_choice(paper_car):
     train = ia.Train.of_cars(paper_car, 1, 25.0)
-    with pytest.raises(SimulationInputError, match="cross_table: expected None, True or False, got 'yes'"):
+    with pytest.raises(SimulationInputError,
+                       match="cross_table: expected None, True or False, got 'yes'"):
         prepare_run(two_span(), train, 30.0, cross_table="yes")
     one = ia.ModalBridge.simply_supported(L=25.0, EI=8.3e9, mass_per_m=2303.0, n_modes=3)
     n = one.rail_x.shape[1]
@@ -128,7 +130,7 @@ def test_cross_table_option_and_choice(paper_car):
     with pytest.raises(SimulationInputError, match="cross_table: the table needs one track line, "
                                                    "the rails give 2"):
         prepare_run(diff, train, 30.0, cross_table=True)
-    assert prepare_run(diff, train, 30.0).args[9].shape[0] == 0     # two lines: the sweeps
+    assert prepare_run(diff, train, 30.0).cross.shape[0] == 0     # two lines: the sweeps
     # the choice: the table where it costs less than the sweeps it saves
     assert use_cross_table(426, 152, 54584, 40, 1) and not use_cross_table(426, 152, 54584, 40, 2)
     assert not use_cross_table(426, 152, 500, 40, 1) and not use_cross_table(426, 152, 54584, 0, 1)
@@ -137,4 +139,4 @@ def test_cross_table_option_and_choice(paper_car):
         b = ia.ModalBridge.continuous_beam([20.0, 20.0], EI=2e10, mass_per_m=1e4, n_modes=8,
                                            elements_per_span=n_el)
         run = prepare_run(b, train, 30.0)
-        assert (run.args[9].shape[0] > 0) == (n_el == 20)
+        assert (run.cross.shape[0] > 0) == (n_el == 20)
