@@ -137,6 +137,7 @@ def run(dt, n_steps, x_front0, speed,
     sseg = np.zeros((n_w, n_lines), dtype=np.int64)
     ssx = np.zeros((n_w, n_lines))
     wm = np.zeros(n_w)                      # modal rail displacement of a slot
+    pon = np.zeros(n_w)                     # contact force of a slot
     Wt = np.zeros((n_w, n_w))               # modal cross-compliance between the slots
     n_pair = n_w if table else 0             # its polynomials per pair of wheels
     pair_seg = np.full((n_pair, n_pair, 2), -1, dtype=np.int64)
@@ -198,10 +199,7 @@ def run(dt, n_steps, x_front0, speed,
     for n in range(n_steps):
         t1 = (n + 1) * dt
         xf = x_front0 + speed * t1
-        # ---- bridge predictor
-        for j in range(n_m):
-            q_hat[j] = b[j] * (a0 * q[j] + a2 * qd[j] + qdd[j] + cdamp[j] * (a1 * q[j] + qd[j]))
-            fmod[j] = 0.0
+        # ---- bridge predictor: q_hat of this step was formed with the last update
         # ---- contact-force predictor: linear extrapolation while in contact
         for k in range(n_w):
             if wheel_veh[k] >= 0:
@@ -350,6 +348,9 @@ def run(dt, n_steps, x_front0, speed,
                     for j in range(n_m):
                         s += phi[ia, j] * q_it[j]
                     wm[ia] = s
+            if table:
+                for ib in range(n_on):
+                    pon[ib] = P[kon[ib]]
             for k in range(n_w):
                 sl = slot[k]
                 wk = 0.0
@@ -357,7 +358,7 @@ def run(dt, n_steps, x_front0, speed,
                     wk = wm[sl]
                     if table:
                         for ib in range(n_on):
-                            wk -= Wt[sl, ib] * P[kon[ib]]
+                            wk -= Wt[sl, ib] * pon[ib]
                 ia = rpos[k]
                 if coupled and ia >= 0 and wheel_veh[k] >= 0:
                     wk += wres[k]
@@ -468,9 +469,13 @@ def run(dt, n_steps, x_front0, speed,
         for j in range(n_m):
             qn = q_hat[j] - b[j] * fmod[j]
             an = a0 * (qn - q[j]) - a2 * qd[j] - qdd[j]
-            qd[j] += 0.5 * dt * (qdd[j] + an)
+            qdj = qd[j] + 0.5 * dt * (qdd[j] + an)
+            qd[j] = qdj
             qdd[j] = an
             q[j] = qn
+            # the next step's predictor in the same sweep
+            q_hat[j] = b[j] * (a0 * qn + a2 * qdj + an + cdamp[j] * (a1 * qn + qdj))
+            fmod[j] = 0.0
         for iv in range(n_v):
             nd = veh_ndof[iv]
             for i in range(nd):
