@@ -329,16 +329,20 @@ def _fixed_interface_modes(Kii, Mii, fac, n_modes, cutoff_hz, max_modes, guess, 
         return np.zeros(0), np.zeros((n_i, 0))
     upper = None if cutoff_hz is None else (2.0 * np.pi * float(cutoff_hz)) ** 2
     try:
-        # by a cut-off, blocks of 32: a smaller Krylov basis for the few hundred modes of a
-        # substructure than blocks of 64 (measured on a coarse span, 160 modes: basis 704
-        # against 1,024, 4.3 s against 6.2 s), the basis growing with the count; by a count the
-        # basis is capped at 4 k + 8 blocks, too small for 100 modes of a reference span (656
-        # vectors with blocks of 32: residual 6e-6; 912 with 64: 2.3e-8): ARPACK, which
-        # restarts, unless a method is asked for
+        # by a cut-off, blocks of 16: a smaller Krylov basis for the few hundred modes of a
+        # substructure than larger blocks, the basis growing with the count (measured with one
+        # thread, same eigenvalues to 3e-14: a coarse span, 132 modes, 1.9 s against 2.9 s with
+        # blocks of 32; reference segments of 12,400 and 15,100 interior DOFs, 407 and 479
+        # modes, 6.8 s against 8.8 s and 10.5 s against 12.7 s; 64 was slower still; a small
+        # interior whose every mode lies below the cut-off keeps 32: with 16 the solver's count
+        # outgrows the massive part of a 1,000-DOF plate span and it stalls); by a
+        # count the basis is capped at 4 k + 8 blocks, too small for 100 modes of a reference
+        # span (656 vectors with blocks of 32: residual 6e-6; 912 with 64: 2.3e-8): ARPACK,
+        # which restarts, unless a method is asked for
         by_count = upper is None
         lam, phi, _ = eigen_modes(Kii, Mii, n_modes if by_count else min(guess, n_i - 1),
                                   shift=0.0, factor=fac, upper=upper, max_modes=max_modes,
-                                  tol=1e-9, block=32,
+                                  tol=1e-9, block=16 if upper is not None and n_i > 5000 else 32,
                                   method="arpack" if by_count and method == "auto" else method)
     except SolverError as exc:
         if upper is not None and "lie below upper" in str(exc):

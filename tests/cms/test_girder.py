@@ -24,8 +24,8 @@ from .frame import by_name
 DATA = os.path.join(os.path.dirname(__file__), "data", "coarse_full_modes.npz")
 F_MAX = 30.0
 # index-by-index frequency error per band, measured / held (about twice)
-BANDS = [((0.0, 10.0), 0.047, 0.1), ((10.0, 20.0), 0.272, 0.55), ((20.0, 25.0), 0.450, 0.9),
-         ((25.0, 30.0), 1.008, 2.0)]
+BANDS = [((0.0, 10.0), 0.048, 0.1), ((10.0, 20.0), 0.276, 0.55), ((20.0, 25.0), 0.455, 0.9),
+         ((25.0, 30.0), 1.016, 2.0)]
 
 
 @pytest.fixture(scope="module")
