@@ -7,7 +7,9 @@ a full-model solve of the same modes.
    f_max), in the same run; the CMS frequency error index by index. Target: <= 40 s.
 2. ``--levers``: the measured levers on the coarse girder, each against its alternative in the
    same run: the final eigen-solve of the assembled CB model, dense LAPACK against the block
-   Krylov solver on the structured operator; image substructures (translations and mirrors)
+   Krylov solver on the structured operator and against the interface reduced to its
+   characteristic constraint modes (``--final-solves reference``: the last comparison alone,
+   on the reference girder); image substructures (translations and mirrors)
    against reducing every substructure.
 3. The reference girder, ``rebuild_modes`` with the defaults: every stage (targets: <= 300 s
    wall and <= 8 GB peak with the workers; goals 120 s and 4 GB).
@@ -18,7 +20,7 @@ every 10 ms during each measured call (``_common.PeakRSS``).
 Usage::
 
     python benchmarks/bench_cms.py [--skip-reference] [--skip-coarse] [--levers] [--workers 2]
-                                   [--f-max HZ]
+                                   [--f-max HZ] [--final-solves coarse|reference]
 """
 
 from __future__ import annotations
@@ -95,7 +97,7 @@ def bench_levers(workers: int, f_max):
     import meshes
     from cms.parallel import make_mapper
     from cms.partition import partition
-    from cms.synthesis import CMSModes, solve_modes_of, synthesize
+    from cms.synthesis import synthesize
     print(f"\n== Levers on the coarse girder ({_load()} at the start)")
     model = meshes.build_girder(meshes.reference_bridge(density="coarse"))
     f = f_max or 30.0
@@ -129,18 +131,48 @@ def bench_levers(workers: int, f_max):
               f"{row[6]:8.1f} {row[7]:8.1f} {row[8] / 2**30:8.2f}")
     print("(ratios to the default, this run: total "
           + ", ".join(f"{r[7] / rows[0][7]:.2f}" for r in rows) + ")")
-    cm = cm0
+    final_solves(cm0, f, ("dense", "block", "interface"))
+    print(f"({_load()} at the end)")
+
+
+def final_solves(cm, f, methods):
+    """The final eigen-solve of one assembled CB model, by each method, in this run: dense
+    LAPACK on the whole model, block Krylov on the structured operator, and the interface
+    reduced to its CC modes up to 10 x f_max (the default) before the dense solve."""
+    from cms.synthesis import CMSModes, solve_modes_of
     out = []
-    for method in ("dense", "block"):
+    for method in methods:
         c2 = CMSModes(np.zeros(0), np.zeros((cm.reduced.n, 0)), cm.reduced, None, cm.subs,
                       cm.ses, cm.rail_dofs, {}, False, cm.fixed_dofs, cm.images, f)
         with PeakRSS() as r:
-            solve_modes_of(c2, None, f, method=method)
-        out.append((method, c2.timings["eigen"], r.peak, c2.n_modes))
-    print(f"\nfinal eigen-solve of the default assembled CB model ({cm.reduced.n} coordinates)")
-    print(f"{'method':12s} {'wall s':>8s} {'peak GB':>8s} {'modes':>6s} {'ratio':>6s}")
-    for method, wall, peak, n in out:
-        print(f"{method:12s} {wall:8.1f} {peak / 2**30:8.2f} {n:6d} {wall / out[0][1]:6.2f}")
+            if method == "interface":
+                solve_modes_of(c2, None, f, method="dense", interface_cutoff_hz=10.0 * f)
+            else:
+                solve_modes_of(c2, None, f, method=method)
+        out.append((method, c2.timings["eigen"], r.peak, c2.freq_hz, c2.interface))
+    ref = out[0][3]
+    print(f"\nfinal eigen-solve of the default assembled CB model ({cm.reduced.n} coordinates, "
+          f"{cm.reduced.n_phys} of them cut-section DOFs)")
+    print(f"{'method':12s} {'wall s':>8s} {'peak GB':>8s} {'modes':>6s} {'ratio':>6s} "
+          f"{'max |f/f_dense - 1|':>20s}")
+    for method, wall, peak, fr, cc in out:
+        err = (np.abs(fr / ref - 1).max() if len(fr) == len(ref) else float("nan"))
+        print(f"{method:12s} {wall:8.1f} {peak / 2**30:8.2f} {len(fr):6d} "
+              f"{wall / out[0][1]:6.2f} {err:20.2e}"
+              + (f"  ({cc['n_modes']} CC modes up to {cc['cutoff_hz']:g} Hz)" if cc else ""))
+
+
+def bench_final_solves(density: str, workers: int, f_max):
+    import meshes
+    from cms.parallel import make_mapper
+    from cms.synthesis import synthesize
+    print(f"\n== The final eigen-solve, {density} girder ({_load()} at the start)")
+    model = meshes.build_girder(meshes.reference_bridge(density=density))
+    f = f_max or 30.0
+    cm = synthesize(model, f_max=f, cb_cutoff_hz=1.5 * f, mapper=make_mapper(workers, quiet=True),
+                    interface_cutoff_hz=10.0 * f)
+    print(f"craig-bampton {cm.timings['craig_bampton']:.1f} s")
+    final_solves(cm, f, ("dense", "interface"))
     print(f"({_load()} at the end)")
 
 
@@ -157,10 +189,16 @@ def main(argv=None):
     p.add_argument("--skip-reference", action="store_true")
     p.add_argument("--skip-coarse", action="store_true")
     p.add_argument("--levers", action="store_true", help="also measure the levers (coarse)")
+    p.add_argument("--final-solves", choices=("coarse", "reference"), default=None,
+                   help="only the final eigen-solve of that girder, whole interface against "
+                        "the interface reduction")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     p.add_argument("--f-max", type=float, default=None,
                    help="default: rebuild-modes' own (the EN 1990 window)")
     a = p.parse_args(argv)
+    if a.final_solves:
+        bench_final_solves(a.final_solves, a.workers, a.f_max)
+        return
     if not a.skip_coarse:
         bench_coarse(a.workers, a.f_max)
     if a.levers:
