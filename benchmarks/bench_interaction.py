@@ -23,7 +23,9 @@ the modes; on the synthetic bridge's 0.25 m stations the table is not used by de
 :func:`interaction.simulate.use_cross_table`). Reference method: the numpy twin
 (:func:`interaction.integrator_numpy.run_numpy`, one BLAS thread like the compiled loop) on the
 same prepared arrays, the same first ``--numpy-steps`` steps with the whole train on the
-bridge, timed in the same run, against the compiled loop on those steps. Wall times inflate
+bridge, timed in the same run, against the compiled loop on those steps. The passages are
+timed without the memory sampler (its reads of the process's memory maps cost 0.3-0.6 s of a
+3 s passage, measured), whose peak comes from a second, identical run. Wall times inflate
 when other jobs share the 2 cores; CPU times much less: both are printed with the load
 average.
 
@@ -187,24 +189,29 @@ def main():
         run = prepare_run(b, train, v, irr, static_correction=sc, cross_table=cross_table, **kw)
         return run, integrator.run(*run.args)
 
+    def one(b, sc, use):
+        fresh = pickle.loads(pickle.dumps(b))               # a sweep worker's copy
+        if use is None:
+            return ia.simulate(fresh, train, v, irr, static_correction=sc)
+        run, (status, _) = passage(fresh, sc, use)
+        assert status == 0
+        return run
+
     for name, b, sc, use in cases + [(f"{cases[3][0]}, no table", filt, "outputs", False)]:
         passage(b, sc, use, t_end=0.05)                     # compile; splines
-        fresh = pickle.loads(pickle.dumps(b))               # a sweep worker's copy
+        # timed without the memory sampler (its reads of /proc cost ~0.3-0.6 s of a 3 s
+        # passage, measured), the peak memory in a second, identical run
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = one(b, sc, use)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         with PeakRSS() as pk:
-            c0 = time.process_time()
-            if use is None:
-                res = ia.simulate(fresh, train, v, irr, static_correction=sc)
-            else:
-                run, (status, _) = passage(fresh, sc, use)
-                assert status == 0
-                res = None
-            cpu = time.process_time() - c0
-        if res is None:
-            n, it = run.n_steps, run.out_it[1:].mean()
-        else:
+            one(b, sc, use)
+        if use is None:
             n, it = res.meta["n_steps"], res.mean_iterations
             results[name] = res
-        rows.append([name, b.n_modes, n, f"{it:.2f}", f"{pk.wall:.2f}",
+        else:
+            n, it = res.n_steps, res.out_it[1:].mean()
+        rows.append([name, b.n_modes, n, f"{it:.2f}", f"{wall:.2f}",
                      f"{cpu:.2f}", f"{1e6 * cpu / n:.1f}", f"{pk.peak / 2**20:.0f}"])
 
     # the reference method: the same steps, whole train on the bridge, both implementations

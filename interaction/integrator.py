@@ -60,14 +60,14 @@ evaluation of the mode shapes fused with ``Phi_w q_hat``, and the modal force ``
 of the converged forces, plus 16 products per pair of wheels; without it the spline sweep
 (fused with the point compliance and the predictor's modal force) and two sweeps per
 iteration.  On the reference girder (1,593 modes, the paper's 40 wheels on the bridge,
-2.4 iterations per step) a step takes ~75 us with the table and ~110 us without, the table
-~0.07 s per passage.  The residual on the outputs adds a 4-station stencil per wheel
+2.4 iterations per step) a step takes ~64 us with the table and ~104 us without (the spline
+sweep about half of it), the table ~0.1 s per passage.  The residual on the outputs adds a 4-station stencil per wheel
 (:func:`interaction.residual.stencil`) and 4 products per wheel and output; coupled, a
 (wheels x wheels) table per step (16 products per pair), its factorisation and a
 (wheels x wheels) product per iteration.  The spline coefficients are passed as float32
 (rounding 6e-8 of a shape's amplitude, far below any modelling error) to halve the memory
 traffic of the spline sweep; arithmetic is float64 (float32 mode shapes under the wheels
-were measured: no gain, and accelerations 3e-5 off).
+measure no faster and move the accelerations by 3e-5).
 :func:`interaction.integrator_numpy.run_numpy` is the same step in plain numpy (with ``W``
 formed from the mode shapes), the reference of the tests and the benchmark.
 

@@ -165,8 +165,8 @@ STATIC_CORRECTION = ("outputs", "coupled", "off")
 
 # The cross-compliance table pays when it costs less than the sweeps over the modes it saves.
 # Measured on the reference girder (1,593 modes, one thread, the paper's train): the table
-# costs 0.5 ns per (segment pair of its band, plus 64 of a block) x mode; it saves 0.5 ns per
-# (step x contact wheel on the bridge x mode) at 2.4 iterations per step (75 against 107 us
+# costs 0.5 ns per (segment pair of its band, plus 64 of a block) x mode; it saves 0.6 ns per
+# (step x contact wheel on the bridge x mode) at 2.4 iterations per step (64 against 104 us
 # per step with the whole train on the bridge), and about half of the train is on the bridge
 # over a passage: break-even at ~2 segment pairs per (step x contact wheel); TABLE_COST = 3
 # keeps the sweeps where fewer iterations per step would leave the table's gain in doubt.
