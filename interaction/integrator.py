@@ -31,12 +31,17 @@ track line it comes from a table built once per passage
 (:func:`interaction.integrator_steps.cross_compliance_table`): the mode shapes are cubic on
 each segment, so ``W`` between two wheels is a bicubic in their positions whose 16
 coefficients, one sum over the modes each, are tabulated for every pair of segments within
-a train length; a step then costs 16 products per pair of wheels and the iterations none
-over the modes.  Without the table (track lines with different stations, or stations so
-dense that the table would cost more than the sweeps it saves, see
-:func:`interaction.simulate.use_cross_table`) each iteration sweeps (wheels on the bridge) x
-(modes) twice, for ``w = Phi_w q`` of the iterate and for the update of the modal force
-``Phi_w^T dP``.  Both give the same iterates to rounding.
+a train length.  The wheels move together, so while two wheels stay on their segments
+their ``W`` is a polynomial of degree 6 in the distance travelled, held per pair and rebuilt
+from the table when one of them enters another segment
+(:func:`interaction.integrator_steps.cross_compliance`): a step costs 6 products per pair
+of wheels and the iterations none over the modes.  Without the table (track lines with
+different stations, or stations so dense that the table would cost more than the sweeps it
+saves, see :func:`interaction.simulate.use_cross_table`) each iteration sweeps (wheels on the
+bridge) x (modes) twice, for ``w = Phi_w q`` of the iterate and for the update of the modal
+force ``Phi_w^T dP`` (fusing the two sweeps over tiles of modes measured no faster: ``Phi_w``
+of the paper's 40 wheels stays in the second-level cache).  Both give the same iterates to
+rounding.
 
 The residual enters the contact only when it is coupled (``static_correction="coupled"`` of
 :func:`interaction.simulate`; by default it corrects the outputs alone, ``res_G`` empty).
@@ -57,7 +62,7 @@ reused (chord) after that, when it no longer changes.
 
 Cost per step, with the table: two sweeps over (wheels on the bridge) x (modes), the spline
 evaluation of the mode shapes fused with ``Phi_w q_hat``, and the modal force ``Phi_w^T P``
-of the converged forces, plus 16 products per pair of wheels; without it the spline sweep
+of the converged forces, plus 6 products per pair of wheels; without it the spline sweep
 (fused with the point compliance and the predictor's modal force) and two sweeps per
 iteration.  On the reference girder (1,593 modes, the paper's 40 wheels on the bridge,
 2.4 iterations per step) a step takes ~64 us with the table and ~104 us without (the spline
