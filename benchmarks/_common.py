@@ -12,7 +12,18 @@ import psutil
 def _resident(proc) -> int:
     """Proportional set size of ``proc`` (its private pages plus its share of pages it shares
     with others: forked workers share their parent's arrays, and their plain RSS would count
-    those once per worker), or its RSS where the system does not report it, bytes."""
+    those once per worker), or its RSS where the system does not report it, bytes.
+
+    Read from ``/proc/PID/smaps_rollup`` (one line per process) where it exists: psutil's
+    ``memory_full_info`` parses the whole ``smaps``, which for a process of a few GB costs tens
+    of milliseconds per read and holds the process's memory-map lock meanwhile."""
+    try:
+        with open(f"/proc/{proc.pid}/smaps_rollup") as f:
+            for line in f:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
     try:
         return proc.memory_full_info().pss
     except (AttributeError, psutil.AccessDenied):
@@ -22,9 +33,13 @@ def _resident(proc) -> int:
 class PeakRSS:
     """Peak resident memory of this process and its worker processes while the block runs.
 
-    Sampled every ``dt`` seconds: the sum over the process tree of each process's
-    proportional set size (:func:`_resident`), so a pool's workers count and pages they share
-    count once; ``.peak`` in bytes, ``.wall`` the block's wall time in s."""
+    Sampled every ``dt`` seconds, or less often when a sample is slow: the sampler sleeps at
+    least 19 times the time its last sample took, so it takes at most 5 % of one core from
+    the job it measures (reading the memory of a process tree of several GB takes
+    milliseconds, and every 10 ms that slowed a 2-worker rebuild measurably). Each sample is
+    the sum over the process tree of each process's proportional set size
+    (:func:`_resident`), so a pool's workers count and pages they share count once;
+    ``.peak`` in bytes, ``.wall`` the block's wall time in s."""
 
     def __init__(self, dt: float = 0.01):
         self.dt = dt
@@ -49,8 +64,9 @@ class PeakRSS:
 
     def _sample(self):
         while not self._stop.is_set():
+            t = time.perf_counter()
             self.peak = max(self.peak, self._rss())
-            time.sleep(self.dt)
+            self._stop.wait(max(self.dt, 19.0 * (time.perf_counter() - t)))
 
     def __exit__(self, *exc):
         self.wall = time.perf_counter() - self.t0
