@@ -368,7 +368,7 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
         ``interface_factor x f_max`` (:mod:`cms.interface`; >= 1, default 10;
         ``--interface-factor``). 0 keeps every cut-section DOF. On the reference girder
         (30 Hz): 377 CC modes for 2,608 DOFs, the eigen-problem 6,430 coordinates instead
-        of 8,661, every frequency within 1.1e-4 of the whole interface's.
+        of 8,661, every frequency within 9.3e-5 of the whole interface's.
 
     Returns
     -------
