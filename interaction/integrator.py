@@ -134,7 +134,6 @@ def run(dt, n_steps, x_front0, speed,
     # wheels; "slots": the contact wheels on the bridge, in wheel order
     n_lines = line_x.shape[0]
     table = cross.shape[0] > 0
-    n_band = cross.shape[1]
     phi = np.zeros((max(n_w, 1), n_m))      # mode shapes under the slots
     row = np.zeros(n_m)
     slot = np.zeros(n_w, dtype=np.int64)
