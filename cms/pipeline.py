@@ -395,14 +395,14 @@ def rebuild_modes(config=None, out_dir="out", density: str | None = None, *,
     if cb_cutoff_hz is not None:
         cb_cutoff_hz = _check_positive("cb_cutoff_hz", "--cb-cutoff", cb_cutoff_hz, unit=" Hz")
     max_memory_gb = _check_positive("max_memory_gb", "--max-memory", max_memory_gb, unit=" GB")
-    if interface_factor != 0:
-        try:
-            interface_factor = _check_positive("interface_factor", "--interface-factor",
-                                               interface_factor, 1.0, strict=False)
-        except CMSInputError:
-            raise CMSInputError(f"interface_factor (--interface-factor) must be 0 (keep every "
-                                f"cut-section DOF) or a number >= 1, got {interface_factor!r}"
-                                ) from None
+    try:
+        fi = float(interface_factor)
+    except (TypeError, ValueError):
+        fi = np.nan
+    if isinstance(interface_factor, bool) or not (fi == 0 or (np.isfinite(fi) and fi >= 1)):
+        raise CMSInputError(f"interface_factor (--interface-factor) must be 0 (keep every "
+                            f"cut-section DOF) or a number >= 1, got {interface_factor!r}")
+    interface_factor = fi
     for name, opt, v in (("n_cb", "--n-cb", n_cb), ("n_modes", "--n-modes", n_modes)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer))
                               or v < 1):

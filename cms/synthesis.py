@@ -589,9 +589,10 @@ def solve_modes_of(cm: CMSModes, n_modes: int | None = None, f_max: float | None
         t_cc = time.perf_counter()
         cc = reduce_interface(red, interface_cutoff_hz)
         cm.timings["interface"] = time.perf_counter() - t_cc
-        cm.interface = dict(cutoff_hz=cc.cutoff_hz, n_modes=cc.n_c, n_dofs=cc.n_b)
         if cc.K.shape[0] > DENSE_FINAL_MAX and method != "dense":
-            cc = None
+            cc = None   # too large for LAPACK even reduced: the block solver on the whole model
+        else:
+            cm.interface = dict(cutoff_hz=cc.cutoff_hz, n_modes=cc.n_c, n_dofs=cc.n_b)
     def solve(n, up):
         if cc is not None:
             lam, Y, _ = eigen_modes(cc.K, cc.M, n, method="dense", shift=0.0, upper=up,

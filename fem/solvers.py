@@ -139,9 +139,7 @@ def eigen_modes(K, M, n_modes: int | None = None, shift: float | None = None,
              or (method == "auto" and 4 * guess + 8 * block >= n // 2))
     if dense:
         lam, vecs = _dense_modes(K, M, n_modes, sigma, upper)
-        if upper is not None and max_modes is not None and len(lam) > max_modes:
-            raise SolverError(f"more than {max_modes} eigenvalues lie below upper = {upper:.6g}")
-        return lam, _fix_signs(vecs), "dense"
+        used = "dense"
     else:
         if method == "arpack" and upper is not None:
             raise SolverError("method='arpack' needs a mode count; use method='block' with upper")
@@ -166,7 +164,8 @@ def eigen_modes(K, M, n_modes: int | None = None, shift: float | None = None,
             lam, vecs = lam[order], vecs[:, order]
     if upper is not None and max_modes is not None and len(lam) > max_modes:
         raise SolverError(f"more than {max_modes} eigenvalues lie below upper = {upper:.6g}")
-    return lam, normalise_modes(vecs, M), used
+    # the dense path's vectors are mass-normalised already (_dense_modes)
+    return lam, (_fix_signs(vecs) if used == "dense" else normalise_modes(vecs, M)), used
 
 
 def _dense_modes(K, M, n_modes, sigma, upper):
@@ -190,7 +189,6 @@ def _dense_modes(K, M, n_modes, sigma, upper):
     Md = M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float)
     if sigma:
         A -= sigma * Md
-    n = A.shape[0]
     try:
         # A.T: the Fortran-ordered view of the same (symmetric) array, factored in place
         L = sla.cholesky(A.T, lower=True, overwrite_a=True, check_finite=False)
@@ -201,17 +199,7 @@ def _dense_modes(K, M, n_modes, sigma, upper):
     C = sla.solve_triangular(L, Md, lower=True, check_finite=False)
     del Md
     C = sla.solve_triangular(L, C.T, lower=True, overwrite_b=True, check_finite=False)
-    if upper is None:
-        mu, Y = sla.eigh(C, subset_by_index=[n - n_modes, n - 1], driver="evr", overwrite_a=True,
-                         check_finite=False)
-    else:
-        mu, Y = sla.eigh(C, subset_by_value=[1.0 / (upper - sigma), np.inf], driver="evr",
-                         overwrite_a=True, check_finite=False)
-    keep = mu > 0
-    if upper is None and not np.all(keep):
-        raise SolverError(f"only {int(np.sum(keep))} finite eigenvalues exist (massless DOFs), "
-                          f"{n_modes} asked")
-    mu, Y = mu[keep][::-1], Y[:, keep][:, ::-1]
+    mu, Y = _standard_subset(C, n_modes, sigma, upper)
     vecs = sla.solve_triangular(L, Y, lower=True, trans="T", check_finite=False)
     vecs /= np.sqrt(mu)
     return sigma + 1.0 / mu, vecs
@@ -227,22 +215,28 @@ def _diagonal_modes(k, M, n_modes, upper):
     C = M.toarray() if sp.issparse(M) else np.array(M, dtype=float)
     C *= s[:, None]
     C *= s[None, :]
+    mu, Y = _standard_subset(C, n_modes, 0.0, upper)
+    Y *= s[:, None]
+    Y /= np.sqrt(mu)
+    return 1.0 / mu, Y
+
+
+def _standard_subset(C, n_modes, sigma, upper):
+    """The wanted eigenpairs ``C y = mu y`` of the standard form (overwrites ``C``): the
+    ``n_modes`` largest mu, or every mu >= 1 / (upper - sigma); finite ones (mu > 0) only,
+    descending (the lowest omega^2 first)."""
     n = C.shape[0]
     if upper is None:
         mu, Y = sla.eigh(C, subset_by_index=[n - n_modes, n - 1], driver="evr", overwrite_a=True,
                          check_finite=False)
     else:
-        mu, Y = sla.eigh(C, subset_by_value=[1.0 / upper, np.inf], driver="evr",
+        mu, Y = sla.eigh(C, subset_by_value=[1.0 / (upper - sigma), np.inf], driver="evr",
                          overwrite_a=True, check_finite=False)
-    del C
     keep = mu > 0
     if upper is None and not np.all(keep):
         raise SolverError(f"only {int(np.sum(keep))} finite eigenvalues exist (massless DOFs), "
                           f"{n_modes} asked")
-    mu, Y = mu[keep][::-1], Y[:, keep][:, ::-1]
-    Y *= s[:, None]
-    Y /= np.sqrt(mu)
-    return 1.0 / mu, Y
+    return mu[keep][::-1], Y[:, keep][:, ::-1]
 
 
 def normalise_modes(phi, M):
