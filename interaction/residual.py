@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .integrator_steps import segment
+
 __all__ = ["ResidualLine", "stencil", "stencil_in", "stencil_weights", "interpolation_matrix",
            "combine_rails"]
 
@@ -73,13 +75,9 @@ def stencil(xs, n, x, w, c):
     >>> int(stencil(np.arange(6.0), 6, 2.5, w, c)), w.tolist()  # Catmull-Rom at mid-segment
     (1, [-0.0625, 0.5625, 0.5625, -0.0625])
     """
-    if x < xs[0] or x > xs[n - 1]:
-        return -1
-    i = np.searchsorted(xs[:n], x, side="right") - 1
-    if i > n - 2:
-        i = n - 2
+    i = segment(xs, n, x, -1)
     if i < 0:
-        i = 0
+        return -1
     return stencil_in(xs, n, x, i, w, c)
 
 
