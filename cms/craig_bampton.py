@@ -330,10 +330,10 @@ def _fixed_interface_modes(Kii, Mii, fac, n_modes, cutoff_hz, max_modes, guess, 
     upper = None if cutoff_hz is None else (2.0 * np.pi * float(cutoff_hz)) ** 2
     try:
         # by a cut-off, blocks of 16: a smaller Krylov basis for the few hundred modes of a
-        # substructure than larger blocks, the basis growing with the count (measured with one
-        # thread, same eigenvalues to 3e-14: a coarse span, 132 modes, 1.9 s against 2.9 s with
-        # blocks of 32; reference segments of 12,400 and 15,100 interior DOFs, 407 and 479
-        # modes, 6.8 s against 8.8 s and 10.5 s against 12.7 s; 64 was slower still; a small
+        # substructure than larger blocks, the basis growing with the count (one thread, same
+        # eigenvalues to 3e-14, benchmarks/bench_cb_blocks.py: a coarse span, 132 modes, 2.35 s
+        # against 3.04 s with blocks of 32; a reference segment of 12,738 interior DOFs, 407
+        # modes, 9.88 s against 10.59 s; 64 was slower still; a small
         # interior whose every mode lies below the cut-off keeps 32: with 16 the solver's count
         # outgrows the massive part of a 1,000-DOF plate span and it stalls); by a
         # count the basis is capped at 4 k + 8 blocks, too small for 100 modes of a reference
