@@ -130,7 +130,9 @@ class Envelopes:
     cutoff_hz : float
         Content limit of the acceleration, Hz.
     meta : dict
-        Settings (dt, n_steps, modes, gauge, rail spacing, twist base, dtype), timings.
+        Settings (dt, n_steps, modes, gauge, rail spacing, twist base, dtype), timings; from
+        :func:`interaction.solver.moving_load_passage` also ``mode_peaks`` (2, n_modes): each
+        mode's largest ``|q - p / w**2|`` (its dynamic increment) and ``|q''|`` over the passage.
     """
 
     speed: float

@@ -3,11 +3,10 @@
 Every train of the ``[assess]`` table (:mod:`interaction.study.assess_config`) crosses the deck at
 every speed from 40 m/s to 1.2 x the line speed (EN 1991-2:2003 6.4.6.2), each passage stored
 as it finishes (:mod:`interaction.study.assess_runs`); near every peak of the deck acceleration and
-of the deflection against speed, speeds are added by successive halving of the step around the
-best speed until the step is at most ``peak_tol_kmh`` (the true peak of a unimodal curve then
-lies within that of a run speed). The checks (:mod:`interaction.study.assess_checks`) and the
-resonances (each peak, and the mode with the largest modal response there,
-:func:`interaction.resonance.passage.modal_passage`, with its order ``i`` of ``v = f D / i``) are
+of the deflection against speed, speeds are added around the best speed until the speeds run on
+either side of it are within ``peak_tol_kmh`` (the true peak of a unimodal curve then lies
+within that of a run speed; :func:`refine_speeds`). The checks (:mod:`interaction.study.assess_checks`) and the
+resonances (each peak, and the mode with the largest modal response there, with its order ``i`` of ``v = f D / i``) are
 written to ``OUT`` (:mod:`interaction.study.assess_report`).
 """
 
@@ -16,6 +15,7 @@ from __future__ import annotations
 import copy
 import logging
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -109,8 +109,53 @@ def _value(r, output):
     return max(vals) if vals else float("nan")
 
 
+def _bracket(xs, ys, lo, hi):
+    """The best sample of a peak and its two neighbours' distances: ``(b, fb, left, right)``;
+    a side at the end of the speed range counts 0 (the peak may be the range's end)."""
+    k = int(np.argmax(ys))
+    left = 0.0 if xs[k] <= lo + 1e-9 else (xs[k] - xs[k - 1] if k > 0 else np.inf)
+    right = 0.0 if xs[k] >= hi - 1e-9 else (xs[k + 1] - xs[k] if k + 1 < xs.size else np.inf)
+    return k, left, right
+
+
+def _proposals(xs, ys, tol, lo, hi):
+    """The speeds that narrow one peak's bracket, km/h (empty: both sides within ``tol``).
+
+    Both sides wider than ``tol``: three speeds ``tol`` apart centred on the vertex of the
+    parabola through the logarithms of the best sample and its neighbours (exact for a Gaussian
+    peak; clipped inside the neighbours): a well-predicted peak is then closed in one round. One side wider: one speed on it, ``tol`` from the best
+    (or half-way, when that closes the side).
+    """
+    k, left, right = _bracket(xs, ys, lo, hi)
+    b, d = xs[k], 0.98 * tol          # 2 % inside tol: the rounding of the speeds keeps it
+    if left <= tol and right <= tol:
+        return []
+    if left > tol and right > tol:
+        a, c = xs[k - 1], xs[k + 1]
+        fa, fb, fc = ys[k - 1], ys[k], ys[k + 1]
+        if min(fa, fb, fc) > 0:      # the parabola of the logarithm: exact for a Gaussian peak
+            fa, fb, fc = np.log(fa), np.log(fb), np.log(fc)
+        den = (b - a) * (fb - fc) + (c - b) * (fb - fa)
+        v = b if den <= 0 else b - 0.5 * ((b - a)**2 * (fb - fc) - (c - b)**2 * (fb - fa)) / den
+        m = min(max(v, a + d), c - d)
+        want = [m - d, m, m + d]
+    elif right > tol:
+        want = [b + (right / 2 if right <= 2 * tol else d)]
+    else:
+        want = [b - (left / 2 if left <= 2 * tol else d)]
+    want = [round(w, 2) for w in want if lo - 1e-9 <= w <= hi + 1e-9]
+    return [w for w in want if np.min(np.abs(xs - w)) > 0.02 * tol]
+
+
 def refine_speeds(run, names, grid_kmh, step_kmh, tol_kmh, lo_kmh, hi_kmh):
-    """Speeds near every peak, by halving the step around each peak's best speed.
+    """Speeds near every peak until each is bracketed within ``tol_kmh`` of its best speed.
+
+    A peak's bracket is its best speed run and the nearest speeds run on either side (both
+    lower); the maximum of a unimodal curve lies between them, so within the larger of the two
+    distances of the best speed. Each round adds, for every peak whose bracket is still wider
+    than ``tol_kmh`` on a side, the speeds of :func:`_proposals` (all the peaks of a round at
+    once): three speeds around the parabola's vertex while both sides are wide, one while one
+    is; about 3.5 passages a peak from a 5 km/h grid to 1 km/h (halving the step would take six).
 
     Parameters
     ----------
@@ -126,69 +171,104 @@ def refine_speeds(run, names, grid_kmh, step_kmh, tol_kmh, lo_kmh, hi_kmh):
     -------
     dict of str -> list of dict
         Per train, every peak: ``output``, ``speed_kmh`` (the best speed run), ``value``,
-        ``h_kmh`` (the final half-bracket: the peak lies within it of ``speed_kmh``).
+        ``h_kmh`` (the bracket's larger side: the peak lies within it of ``speed_kmh``).
+
+    Examples
+    --------
+    One peak at 301.3 km/h on a 5 km/h grid (a Lorentzian: the log-parabola's vertex is off by
+    0.5 km/h): three speeds around the vertex and one beside them close it within 1 km/h.
+
+    >>> f = lambda v: 1.0 / (1.0 + ((v - 301.3) / 4.0) ** 2)
+    >>> run = lambda items: {(n, v): {"acc_max": np.array([f(v * 3.6)]),
+    ...                               "disp_max": np.array([0.0]), "disp_min": np.array([0.0])}
+    ...                      for n, v in items}
+    >>> pk = refine_speeds(run, ["t"], np.arange(280.0, 321.0, 5.0), 5.0, 1.0, 280.0, 320.0)
+    >>> p = [q for q in pk["t"] if q["output"] == "deck_acc"][0]
+    >>> p["speed_kmh"], p["h_kmh"] <= 1.0
+    (300.94, True)
     """
-    res = run([(n, _kmh(v)) for n in names for v in grid_kmh])
-    peaks = {}
+    seen = dict(run([(n, _kmh(v)) for n in names for v in grid_kmh]))
+    peaks, spans = {}, {}
     for n in names:
         peaks[n] = []
         for out in ("deck_acc", "deflection"):
-            y = np.array([_value(res[(n, _kmh(v))], out) for v in grid_kmh])
+            y = np.array([_value(seen[(n, _kmh(v))], out) for v in grid_kmh])
             for i in local_maxima(y):
+                # the peak's own stretch of the curve: between the grid's neighbours
+                lo = float(grid_kmh[max(i - 1, 0)])
+                hi = float(grid_kmh[min(i + 1, grid_kmh.size - 1)])
                 peaks[n].append({"output": out, "speed_kmh": float(grid_kmh[i]),
                                  "value": float(y[i]), "h_kmh": float(step_kmh)})
-    h = float(step_kmh)
-    while h > tol_kmh:
-        h /= 2
+                spans[(n, len(peaks[n]) - 1)] = (lo, hi)
+
+    def samples(n, j):
+        lo, hi = spans[(n, j)]
+        xs = np.array(sorted({round(v * 3.6, 6) for (m, v) in seen
+                              if m == n and lo - 1e-9 <= v * 3.6 <= hi + 1e-9}))
+        out = peaks[n][j]["output"]
+        return xs, np.array([_value(seen[(n, _kmh(x))], out) for x in xs])
+
+    for _ in range(64):                      # a bound, never reached: each round narrows
         want = set()
         for n, pk in peaks.items():
-            for p in pk:
-                for s in (p["speed_kmh"] - h, p["speed_kmh"] + h):
-                    if lo_kmh - 1e-9 <= s <= hi_kmh + 1e-9:
-                        want.add((n, _kmh(s)))
-        res = run(sorted(want))
-        for n, pk in peaks.items():
-            for p in pk:
-                for s in (p["speed_kmh"] - h, p["speed_kmh"] + h):
-                    r = res.get((n, _kmh(s)))
-                    if r is not None and _value(r, p["output"]) > p["value"]:
-                        p["speed_kmh"], p["value"] = round(s, 6), _value(r, p["output"])
-                p["h_kmh"] = h
+            for j in range(len(pk)):
+                xs, ys = samples(n, j)
+                want |= {(n, _kmh(w)) for w in _proposals(xs, ys, tol_kmh, lo_kmh, hi_kmh)}
+        if not want:
+            break
+        seen.update(run(sorted(want)))
+    for n, pk in peaks.items():
+        for j, p in enumerate(pk):
+            xs, ys = samples(n, j)
+            k, left, right = _bracket(xs, ys, lo_kmh, hi_kmh)
+            p.update(speed_kmh=float(xs[k]), value=float(ys[k]), h_kmh=float(max(left, right)))
     for n in peaks:       # two outputs peaking at the same speed: both kept, sorted
         peaks[n].sort(key=lambda p: (p["speed_kmh"], p["output"]))
     return peaks
 
 
 def _mode_behind(bridge, train, peaks, series):
-    """The mode with the largest modal response at each peak, and its order i of v = f D / i."""
+    """The mode with the largest modal response at each peak, and its order i of v = f D / i.
+
+    A train of axle loads: from its passage at the peak's speed, the mode whose largest
+    acceleration (a deck-acceleration peak) or dynamic increment ``q - p / w**2`` (a deflection
+    peak) times its shape at the governing station is the largest (``mode_peaks``,
+    :func:`interaction.solver.moving_load_passage`): the mode that carries the computed response
+    there. A car train: each mode's resonant envelope at the observation output by Duhamel's
+    integral (:func:`interaction.resonance.passage.modal_passage`; its interaction passage
+    keeps no modal history).
+    """
     if not peaks:
         return
     d = vehicle_length(train)
-    x = bridge.rail_x[0]
-    shapes = bridge.shapes_at(x)
-    ax = train.wheel_positions()
-    loads = np.ones(ax.size)         # the axle pattern decides the mode, not the load's size
-    # one station's response per peak: the governing one of the deflection/acceleration there
-    env = series if series["kind"] == "axles" else None
+    axles = series["kind"] == "axles"
+    if not axles:
+        x = bridge.rail_x[0]
+        shapes = bridge.shapes_at(x)
+        ax = train.wheel_positions()
+        loads = np.ones(ax.size)     # the axle pattern decides the mode, not the load's size
+        obs = bridge.obs_phi[0] if bridge.obs_phi.shape[0] else None
     for p in peaks:
         iv = int(np.argmin(np.abs(series["speeds"] * 3.6 - p["speed_kmh"])))
-        if env is not None:
-            a = env["acc_max"][iv] if p["output"] == "deck_acc" else np.abs(env["disp_min"][iv])
+        v = p["speed_kmh"] / 3.6
+        acc = p["output"] == "deck_acc"
+        if axles:
+            # the governing station of the peak's output at that speed
+            a = series["acc_max"][iv] if acc else np.maximum(np.abs(series["disp_min"][iv]),
+                                                             np.abs(series["disp_max"][iv]))
             r, j = np.unravel_index(int(np.argmax(a)), a.shape)
-            obs = bridge.rail_phi[r, j]
+            resp = series["mode_peaks"][iv, 1 if acc else 0] * np.abs(bridge.rail_phi[r, j])
+            m = int(np.argmax(resp))
+            f = float(bridge.freq_hz[m])
         else:
-            obs = bridge.obs_phi[0] if bridge.obs_phi.shape[0] else None
-        # one speed per call: the grid of modal_passage is set by its slowest speed
-        v = np.array([p["speed_kmh"] / 3.6])
-        mp = modal_passage(bridge.freq_hz, bridge.damping_ratio, x, shapes, ax, loads, v,
-                           obs_phi=obs, steps_per_period=12)
-        k = 0
-        resp = mp.acc_amp[k] if p["output"] == "deck_acc" else mp.q_amp[k] * np.abs(obs)
-        m = int(np.argmax(resp))
-        f = float(mp.freq_hz[m])
-        i = max(1, int(round(f * d / v[k])))
-        p.update(mode=int(mp.modes[m]) + 1, freq_hz=f, i=i, D_m=d,
-                 rule_speed_kmh=f * d / i * 3.6)
+            # one speed per call: the grid of modal_passage is set by its slowest speed
+            mp = modal_passage(bridge.freq_hz, bridge.damping_ratio, x, shapes, ax, loads,
+                               np.array([v]), obs_phi=obs, steps_per_period=12)
+            resp = mp.acc_amp[0] if acc else mp.q_amp[0] * (1.0 if obs is None else np.abs(obs))
+            k = int(np.argmax(resp))
+            m, f = int(mp.modes[k]), float(mp.freq_hz[k])
+        i = max(1, int(round(f * d / v)))
+        p.update(mode=m + 1, freq_hz=f, i=i, D_m=d, rule_speed_kmh=f * d / i * 3.6)
 
 
 def with_damping(bridge, damping_ratio=None):
@@ -344,8 +424,13 @@ def run_assessment(bridge, cfg: AssessConfig, out_dir, quiet=False, modes_label=
         computed[0] += n
         return got
 
-    peaks = refine_speeds(run, list(trains), grid, cfg.speed_step_kmh, cfg.peak_tol_kmh,
-                          float(grid[0]), float(grid[-1]))
+    # the LM71 influence lines and the code's factors need no passage: formed in a thread of
+    # this process while the workers run the passages, not after them
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        code_ctx = pool.submit(_code_context, bridge, cfg)
+        peaks = refine_speeds(run, list(trains), grid, cfg.speed_step_kmh, cfg.peak_tol_kmh,
+                              float(grid[0]), float(grid[-1]))
+        ctx = code_ctx.result()
     series = {}
     for n in trains:
         v = np.array(sorted(s for (m, s) in results if m == n))
@@ -356,7 +441,6 @@ def run_assessment(bridge, cfg: AssessConfig, out_dir, quiet=False, modes_label=
         for p in peaks[n]:
             iv = int(np.argmin(np.abs(series[n]["speeds"] * 3.6 - p["speed_kmh"])))
             p["valid"] = bool(series[n]["valid"][iv])
-    ctx = _code_context(bridge, cfg)
     checks = make_checks(series, ctx)
     inputs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__
               if k not in ("solver", "rebuild")}

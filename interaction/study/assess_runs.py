@@ -60,7 +60,8 @@ def run_passage(bridges, trains, name, speed, settings, key):
     -------
     dict of str -> ndarray
         Axles: the envelopes' arrays (:class:`interaction.solver.envelopes.Envelopes`, m, m/s²,
-        Pa; the twist in m per 3 m base at the gauge). Cars: ``max:<key>`` of
+        Pa; the twist in m per 3 m base at the gauge) and ``mode_peaks`` (2, n_modes: every
+        mode's largest dynamic increment and acceleration, the modes behind a peak). Cars: ``max:<key>`` of
         :class:`interaction.study.maxima.SpeedResult`. Both: ``speed`` and ``wall_s``.
     """
     t0 = time.perf_counter()
@@ -71,6 +72,7 @@ def run_passage(bridges, trains, name, speed, settings, key):
         out = {f: np.asarray(getattr(env, f), dtype=float) for f in _ENV_FIELDS}
         out["twist_max_t"] = np.asarray(env.twist_max_t, dtype=float)
         out["acc_max_t"] = np.asarray(env.acc_max_t, dtype=float)
+        out["mode_peaks"] = np.asarray(env.meta["mode_peaks"], dtype=float)
     else:
         r = run_speed(bridges["track"][name], train, float(speed), settings["irregularity"],
                       (0,), settings["simulate_kwargs"], key, settings["content_hz"])
@@ -80,8 +82,9 @@ def run_passage(bridges, trains, name, speed, settings, key):
     return out
 
 
-def item_key(common: dict, name: str, speed: float) -> str:
-    """Cache key of one passage: its inputs and the code of :data:`ASSESS_MODULES`.
+def item_key(common: dict, name: str, speed: float, code: str | None = None) -> str:
+    """Cache key of one passage: its inputs and the code of :data:`ASSESS_MODULES` (``code``:
+    their fingerprint, when the caller has it: one per round, not one per passage).
 
     Examples
     --------
@@ -90,7 +93,7 @@ def item_key(common: dict, name: str, speed: float) -> str:
     (True, False)
     """
     return store.fingerprint({"inputs": {**common, "train_name": name, "speed": float(speed)},
-                              "code": store.code_fingerprint(ASSESS_MODULES),
+                              "code": code or store.code_fingerprint(ASSESS_MODULES),
                               "format": store.FORMAT_VERSION})
 
 
@@ -145,7 +148,8 @@ def run_items(items, bridges, trains, settings, common, store_dir, workers=1, sc
     store_dir.mkdir(parents=True, exist_ok=True)
     results = {} if results is None else results
     items = [it for it in dict.fromkeys(items) if it not in results]
-    keys = [item_key(common[n], n, v) for n, v in items]
+    code = store.code_fingerprint(ASSESS_MODULES)
+    keys = [item_key(common[n], n, v, code) for n, v in items]
     todo = []
     for i, ((n, v), k) in enumerate(zip(items, keys)):
         got = store.load_arrays(item_path(store_dir, n, v, k), k)
@@ -153,6 +157,10 @@ def run_items(items, bridges, trains, settings, common, store_dir, workers=1, sc
             todo.append(i)
         else:
             results[(n, v)] = got[0]
+    # the longest first, so that no worker is left alone with a long one at a round's end: a
+    # car train's interaction passage costs several moving-load ones, and a slower passage
+    # more steps
+    todo.sort(key=lambda i: (settings[items[i][0]]["kind"] != "cars", items[i][1]))
     bar = _progress(len(todo), quiet)
     if todo:
         log.info("assess: %d passages to compute (%d loaded)", len(todo), len(items) - len(todo))

@@ -25,7 +25,7 @@ def axle_series(results, speeds, stress_limit=None):
     dict
         ``speeds`` (n_v,), m/s; ``disp_max``, ``disp_min``, ``stat_max``, ``stat_min``,
         ``acc_max`` (n_v, n_rails, n_pts); ``twist_max`` (n_v, n_tw), m; ``stress_*``
-        (n_v, n_s); ``x``, ``twist_x``; the per-speed maxima ``deck_acc``, ``deflection``,
+        (n_v, n_s); ``mode_peaks`` (n_v, 2, n_modes); ``x``, ``twist_x``; the per-speed maxima ``deck_acc``, ``deflection``,
         ``twist_mm``, ``phi_dyn`` and ``valid`` (n_v,).
     """
     R = [results[v] for v in speeds]
@@ -34,6 +34,7 @@ def axle_series(results, speeds, stress_limit=None):
     for f in ("disp_max", "disp_min", "stat_max", "stat_min", "acc_max", "twist_max",
               "stress_max", "stress_min", "stress_stat_max", "stress_stat_min"):
         s[f] = np.stack([r[f] for r in R])
+    s["mode_peaks"] = np.stack([r["mode_peaks"] for r in R])
     dyn = np.maximum(np.abs(s["disp_max"]), np.abs(s["disp_min"]))
     st = np.maximum(np.abs(s["stat_max"]), np.abs(s["stat_min"]))
     big = st >= 0.1 * st.max(axis=(1, 2), keepdims=True)     # the supports' ratio is noise

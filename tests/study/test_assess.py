@@ -235,10 +235,11 @@ def test_refinement_locates_each_resonance_and_skips_the_ripples():
         true = fine[on][np.argmax(f(fine[on]))]            # the curve's own maximum there
         assert abs(p["speed_kmh"] - true) <= 1.0 and p["h_kmh"] <= 1.0
     assert 415.0 <= acc[2]["speed_kmh"] <= 420.0          # the rising end, refined inwards
-    # beyond the grid at most 3 halving rounds x 2 sides for each of the three peaks (the same
-    # speeds serve both outputs); the ripples' local maxima would each have asked for 6 more
+    # beyond the grid at most 4 speeds for each of the three peaks (measured: 8 in all, three
+    # around each interior peak's log-parabola vertex, two stepping in from the rising end; the
+    # same speeds serve both outputs); the ripples' local maxima would each have asked for more
     from interaction.study.assess import local_maxima
 
     ripples = len(local_maxima(f(grid), min_prominence=0.0)) - 3
     assert ripples >= 5
-    assert grid.size < len(asked) <= grid.size + 3 * 3 * 2
+    assert grid.size < len(asked) <= grid.size + 3 * 4
