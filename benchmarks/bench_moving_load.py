@@ -17,7 +17,9 @@ and wall times):
 3. the defaults in float64: the float32 rounding of the envelopes is the difference;
 4. the defaults keeping every mode (``mode_tol=0``): what the mode drop gives;
 5. the deflection, crawl and twist sampled every 2nd step (``disp_stride=2``);
-6. ``interaction.solver.simulate`` with the same train (moving forces: no contact iteration) at its
+6. the defaults with the process's BLAS threads (``blas_threads=None``: one per core): one
+   passage alone on the machine, its wall time;
+7. ``interaction.solver.simulate`` with the same train (moving forces: no contact iteration) at its
    default step: one observation output and four stresses only.
 
 Accuracy, untimed: each case against the linear path and against a reference (the linear
@@ -96,6 +98,8 @@ def main():
         "default, every mode (mode_tol 0)": lambda: moving_load_passage(bridge, train, v,
                                                                          mode_tol=0.0),
         "default, disp_stride 2": lambda: moving_load_passage(bridge, train, v, disp_stride=2),
+        "default, every core's BLAS thread (blas_threads=None)": lambda: moving_load_passage(
+            bridge, train, v, blas_threads=None),
     }
     out, rows = {}, []
     for name, fn in cases.items():

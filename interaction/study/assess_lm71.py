@@ -43,7 +43,7 @@ def rail_influence_lines(bridge, x_load, rail_weights=None):
     w = (np.full(bridge.n_rails, 1.0 / bridge.n_rails) if rail_weights is None
          else np.asarray(rail_weights, dtype=float))
     line = bridge.shapes_at(x, w) / bridge.omega**2                       # (n_x, n_m)
-    y = np.einsum("rpm,xm->rpx", bridge.rail_phi, line)
+    y = bridge.rail_phi @ line.T                # one GEMM (einsum's own loop: 40 x slower)
     res = bridge.residual_line(w)
     if res is not None:
         W = res.matrix(x)                                                # (n_x, n_line)

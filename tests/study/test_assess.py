@@ -61,7 +61,7 @@ def assessed(tmp_path_factory):
 def test_files_limits_and_resonances(assessed):
     """The files parse; each check's limit is its clause's value; the deck-acceleration peaks of
     HSLM-A1 (D = 18 m) and A2 (19 m) lie within 1 km/h of n0 D (194.4, 205.2 km/h), mode 1, i = 1.
-    Measured: 195.25 and 204.625 km/h (damped peaks: 0.85 and 0.58 km/h off the rule)."""
+    Measured: 195.28 and 204.83 km/h (damped peaks: 0.88 and 0.37 km/h off the rule)."""
     _, out = assessed
     for f in ("assessment.json", "maxima.csv", "envelopes.npz", "report.md", "report.html"):
         assert (out / f).stat().st_size > 0, f
@@ -212,7 +212,7 @@ def test_refinement_locates_each_resonance_and_skips_the_ripples():
     # two resonances (203 and 300 km/h) on a rippling curve: each is found within 1 km/h, the
     # 1-2 % ripples between them are no resonance (the study's 5 % prominence rule) and get no
     # passage; the last speed, still rising, is kept
-    from interaction.study.assess import refine_speeds
+    from interaction.study.assess_peaks import refine_speeds
 
     def f(v):
         return (10 * np.exp(-((v - 300.3) / 9) ** 2) + 5 * np.exp(-((v - 202.6) / 9) ** 2)
@@ -238,7 +238,7 @@ def test_refinement_locates_each_resonance_and_skips_the_ripples():
     # beyond the grid at most 4 speeds for each of the three peaks (measured: 8 in all, three
     # around each interior peak's log-parabola vertex, two stepping in from the rising end; the
     # same speeds serve both outputs); the ripples' local maxima would each have asked for more
-    from interaction.study.assess import local_maxima
+    from interaction.study.assess_peaks import local_maxima
 
     ripples = len(local_maxima(f(grid), min_prominence=0.0)) - 3
     assert ripples >= 5
