@@ -12,22 +12,46 @@ from __future__ import annotations
 import numpy as np
 
 from ..resonance.passage import modal_passage
-from ..resonance.peaks import relative_prominence
 from .layout import vehicle_length
 
-__all__ = ["local_maxima", "modes_behind", "refine_speeds"]
+__all__ = ["local_maxima", "modes_behind", "range_prominence", "refine_speeds"]
+
+
+def range_prominence(y, i):
+    """Relative prominence of ``y[i]`` within a speed range that cuts the curve off: the
+    smaller of the falls to the lowest value on each side before the curve rises above ``y[i]``
+    again, over ``y[i]``, taken over the sides on which it does rise again; a side that reaches
+    the end of the range first is open (beyond the range the curve may fall further) and does
+    not count. Both sides open (the curve's largest value): ``inf``.
+
+    :func:`interaction.resonance.peaks.relative_prominence` counts an open side's fall, so that
+    a peak near the end of the range, the curve's largest, would be taken for a ripple when the
+    range ends before the curve has fallen 5 %.
+
+    Examples
+    --------
+    >>> y = np.array([1.0, 3.0, 2.0, 4.0, 3.9, 3.85])
+    >>> float(range_prominence(y, 1)), float(range_prominence(y, 3))  # falls to 2; both open
+    (0.3333333333333333, inf)
+    """
+    drops = []
+    for side in (y[i::-1], y[i:]):
+        higher = np.flatnonzero(side > y[i])
+        if higher.size:
+            drops.append(y[i] - side[: higher[0]].min())
+    return float(min(drops) / y[i]) if drops else np.inf
 
 
 def local_maxima(y, rel=0.1, min_prominence=0.05):
     """Indices of the peaks of ``y`` against speed that are refined: local maxima at least
     ``rel`` of the largest, interior ones with a relative prominence of at least
-    ``min_prominence``, the ends as they are.
+    ``min_prominence`` (:func:`range_prominence`), the ends as they are.
 
     The prominence rule is the study's resonance rule
-    (:func:`interaction.resonance.peaks.resonance_peaks`): a whole-deck maximum over a 700 m deck
-    of hundreds of modes ripples by a few per cent between resonances, and a ripple is no
-    resonance to locate. An end is kept without it: the largest value may lie at the first or
-    the last speed.
+    (:func:`interaction.resonance.peaks.resonance_peaks`), with the range's ends left open: a
+    whole-deck maximum over a 700 m deck of hundreds of modes ripples by a few per cent between
+    resonances, and a ripple is no resonance to locate; the curve's largest value always is one.
+    An end is kept as it is: the largest value may lie at the first or the last speed.
 
     Parameters
     ----------
@@ -49,6 +73,8 @@ def local_maxima(y, rel=0.1, min_prominence=0.05):
     [1]
     >>> local_maxima(np.array([1.0, 2.0, 3.0]))                   # the last speed is kept
     [2]
+    >>> local_maxima(np.array([1.0, 3.0, 2.0, 4.0, 3.9, 3.85]))   # 4.0: the largest, 4 % above the end
+    [1, 3]
     """
     y = np.asarray(y, dtype=float)
     if y.size == 0 or not np.isfinite(y).any():
@@ -61,7 +87,7 @@ def local_maxima(y, rel=0.1, min_prominence=0.05):
         if not (y[i] >= rel * top and y[i] >= left and y[i] >= right
                 and (y[i] > left or y[i] > right)):
             continue
-        if 0 < i < y.size - 1 and relative_prominence(y, i) < min_prominence:
+        if 0 < i < y.size - 1 and range_prominence(y, i) < min_prominence:
             continue
         out.append(i)
     return out

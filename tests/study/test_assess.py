@@ -243,3 +243,32 @@ def test_refinement_locates_each_resonance_and_skips_the_ripples():
     ripples = len(local_maxima(f(grid), min_prominence=0.0)) - 3
     assert ripples >= 5
     assert grid.size < len(asked) <= grid.size + 3 * 4
+
+
+def test_the_largest_peak_near_the_range_end_is_refined():
+    # the reference girder's HSLM-A1 deck acceleration, 404-420 km/h: 14.7, 17.5, 21.9 (414),
+    # 21.6, 21.2 m/s² at the last speed, 3.5 % under the peak: the study's prominence counts
+    # that fall and took the curve's largest value for a ripple; with the range's end left
+    # open it is bracketed within 1 km/h like any other
+    from interaction.study.assess_peaks import local_maxima, range_prominence, refine_speeds
+    from interaction.resonance.peaks import relative_prominence
+
+    def f(v):
+        return 10 + 12 * np.exp(-((v - 415.6) / 14.0) ** 2) + 0.01 * v
+
+    grid = np.append(np.arange(144.0, 420.0, 5.0), 420.0)
+    y = f(grid)
+    i = int(np.argmax(y))
+    assert grid[i] == 414.0 and 0 < 1 - y[-1] / y[i] < 0.05
+    assert relative_prominence(y, i) < 0.05 and range_prominence(y, i) == np.inf
+    assert i in local_maxima(y)
+
+    def run(items):
+        return {(n, v): {"acc_max": np.array([f(v * 3.6)]), "disp_max": np.array([0.0]),
+                         "disp_min": np.array([0.0])} for n, v in items}
+    acc = [p for p in refine_speeds(run, ["t"], grid, 5.0, 1.0, 144.0, 420.0)["t"]
+           if p["output"] == "deck_acc"]
+    fine = np.arange(400.0, 420.0, 0.01)
+    true = fine[np.argmax(f(fine))]
+    top = max(acc, key=lambda p: p["value"])
+    assert abs(top["speed_kmh"] - true) <= 1.0 and top["h_kmh"] <= 1.0
