@@ -63,16 +63,21 @@ class ResonancePeak:
         return self.speed * 3.6
 
 
-def relative_prominence(a, i):
+def relative_prominence(a, i, open_ends=False):
     """Relative topographic prominence of ``a[i]``: the smaller of the falls to the lowest
     value on each side before the curve rises above ``a[i]`` again, over ``a[i]``; 0 at the
     ends (see :class:`ResonancePeak`).
+
+    With ``open_ends`` a side that reaches the end of the curve before rising above ``a[i]``
+    does not count (the curve is a range cut out of a longer one and may fall further beyond
+    it); both sides open (the curve's largest value): ``inf``.
 
     Parameters
     ----------
     a : ndarray, shape (n,)
         A response against speed, > 0 at ``i``.
     i : int
+    open_ends : bool
 
     Returns
     -------
@@ -84,15 +89,19 @@ def relative_prominence(a, i):
     0.75
     >>> round(relative_prominence(np.array([1.0, 4.0, 3.0, 3.2, 0.5]), 3), 4)  # 3.2 -> 3.0
     0.0625
+    >>> y = np.array([1.0, 3.0, 2.0, 4.0, 3.9, 3.85])
+    >>> relative_prominence(y, 1, open_ends=True), relative_prominence(y, 3, open_ends=True)
+    (0.3333333333333333, inf)
     """
     if i <= 0 or i >= a.size - 1 or a[i] <= 0:
         return 0.0
     drops = []
     for side in (a[i::-1], a[i:]):
         higher = np.flatnonzero(side > a[i])
-        seg = side[: higher[0]] if higher.size else side
-        drops.append(a[i] - seg.min())
-    return float(min(drops) / a[i])
+        if higher.size or not open_ends:
+            seg = side[: higher[0]] if higher.size else side
+            drops.append(a[i] - seg.min())
+    return float(min(drops) / a[i]) if drops else float("inf")
 
 
 def resonance_peaks(passage, d, rel_height=0.0, min_prominence=0.05):

@@ -5,9 +5,10 @@ every speed from 40 m/s to 1.2 x the line speed (EN 1991-2:2003 6.4.6.2), each p
 as it finishes (:mod:`interaction.study.assess_runs`); near every peak of the deck acceleration and
 of the deflection against speed, speeds are added around the best speed until the speeds run on
 either side of it are within ``peak_tol_kmh`` (the true peak of a unimodal curve then lies
-within that of a run speed; :mod:`interaction.study.assess_peaks`). The checks (:mod:`interaction.study.assess_checks`) and the
-resonances (each peak, and the mode with the largest modal response there, with its order ``i`` of ``v = f D / i``) are
-written to ``OUT`` (:mod:`interaction.study.assess_report`).
+within that of a run speed; :mod:`interaction.study.assess_peaks`). The checks
+(:mod:`interaction.study.assess_checks`) and the resonances (each peak, and the mode with the
+largest modal response there, with its order ``i`` of ``v = f D / i``) are written to ``OUT``
+(:mod:`interaction.study.assess_report`).
 """
 
 from __future__ import annotations

@@ -12,44 +12,22 @@ from __future__ import annotations
 import numpy as np
 
 from ..resonance.passage import modal_passage
+from ..resonance.peaks import relative_prominence
 from .layout import vehicle_length
 
-__all__ = ["local_maxima", "modes_behind", "range_prominence", "refine_speeds"]
-
-
-def range_prominence(y, i):
-    """Relative prominence of ``y[i]`` within a speed range that cuts the curve off: the
-    smaller of the falls to the lowest value on each side before the curve rises above ``y[i]``
-    again, over ``y[i]``, taken over the sides on which it does rise again; a side that reaches
-    the end of the range first is open (beyond the range the curve may fall further) and does
-    not count. Both sides open (the curve's largest value): ``inf``.
-
-    :func:`interaction.resonance.peaks.relative_prominence` counts an open side's fall, so that
-    a peak near the end of the range, the curve's largest, would be taken for a ripple when the
-    range ends before the curve has fallen 5 %.
-
-    Examples
-    --------
-    >>> y = np.array([1.0, 3.0, 2.0, 4.0, 3.9, 3.85])
-    >>> float(range_prominence(y, 1)), float(range_prominence(y, 3))  # falls to 2; both open
-    (0.3333333333333333, inf)
-    """
-    drops = []
-    for side in (y[i::-1], y[i:]):
-        higher = np.flatnonzero(side > y[i])
-        if higher.size:
-            drops.append(y[i] - side[: higher[0]].min())
-    return float(min(drops) / y[i]) if drops else np.inf
+__all__ = ["local_maxima", "modes_behind", "refine_speeds"]
 
 
 def local_maxima(y, rel=0.1, min_prominence=0.05):
     """Indices of the peaks of ``y`` against speed that are refined: local maxima at least
     ``rel`` of the largest, interior ones with a relative prominence of at least
-    ``min_prominence`` (:func:`range_prominence`), the ends as they are.
+    ``min_prominence`` (:func:`interaction.resonance.peaks.relative_prominence` with the
+    range's ends open), the ends as they are.
 
     The prominence rule is the study's resonance rule
-    (:func:`interaction.resonance.peaks.resonance_peaks`), with the range's ends left open: a
-    whole-deck maximum over a 700 m deck of hundreds of modes ripples by a few per cent between
+    (:func:`interaction.resonance.peaks.resonance_peaks`), with the range's ends left open (a
+    side that reaches the last speed before rising again does not count: counting its fall, a
+    curve's largest value 3.5 % above the last speed would be a ripple): a whole-deck maximum over a 700 m deck of hundreds of modes ripples by a few per cent between
     resonances, and a ripple is no resonance to locate; the curve's largest value always is one.
     An end is kept as it is: the largest value may lie at the first or the last speed.
 
@@ -87,7 +65,7 @@ def local_maxima(y, rel=0.1, min_prominence=0.05):
         if not (y[i] >= rel * top and y[i] >= left and y[i] >= right
                 and (y[i] > left or y[i] > right)):
             continue
-        if 0 < i < y.size - 1 and range_prominence(y, i) < min_prominence:
+        if 0 < i < y.size - 1 and relative_prominence(y, i, open_ends=True) < min_prominence:
             continue
         out.append(i)
     return out
@@ -110,8 +88,9 @@ def _value(r, output):
 
 
 def _bracket(xs, ys, lo, hi):
-    """The best sample of a peak and its two neighbours' distances: ``(b, fb, left, right)``;
-    a side at the end of the speed range counts 0 (the peak may be the range's end)."""
+    """The best sample of a peak and its two neighbours' distances: ``(k, left, right)``, ``k``
+    the index of the best in ``xs``; a side at the end of the speed range counts 0 (the peak
+    may be the range's end)."""
     k = int(np.argmax(ys))
     left = 0.0 if xs[k] <= lo + 1e-9 else (xs[k] - xs[k - 1] if k > 0 else np.inf)
     right = 0.0 if xs[k] >= hi - 1e-9 else (xs[k + 1] - xs[k] if k + 1 < xs.size else np.inf)
@@ -123,8 +102,9 @@ def _proposals(xs, ys, tol, lo, hi):
 
     Both sides wider than ``tol``: three speeds ``tol`` apart centred on the vertex of the
     parabola through the logarithms of the best sample and its neighbours (exact for a Gaussian
-    peak; clipped inside the neighbours): a well-predicted peak is then closed in one round. One side wider: one speed on it, ``tol`` from the best
-    (or half-way, when that closes the side).
+    peak; clipped inside the neighbours): a well-predicted peak is then closed in one round.
+    One side wider: one speed on it, ``tol`` from the best (or half-way, when that closes the
+    side).
     """
     k, left, right = _bracket(xs, ys, lo, hi)
     b, d = xs[k], 0.98 * tol          # 2 % inside tol: the rounding of the speeds keeps it
@@ -155,7 +135,8 @@ def refine_speeds(run, names, grid_kmh, step_kmh, tol_kmh, lo_kmh, hi_kmh):
     distances of the best speed. Each round adds, for every peak whose bracket is still wider
     than ``tol_kmh`` on a side, the speeds of :func:`_proposals` (all the peaks of a round at
     once): three speeds around the parabola's vertex while both sides are wide, one while one
-    is; about 3.5 passages a peak from a 5 km/h grid to 1 km/h (halving the step would take six).
+    is: 3.2 passages a peak on the coarse girder's default assessment, from a 5 km/h grid to
+    1 km/h (halving the step takes six).
 
     Parameters
     ----------

@@ -61,8 +61,8 @@ def run_passage(bridges, trains, name, speed, settings, key):
     dict of str -> ndarray
         Axles: the envelopes' arrays (:class:`interaction.solver.envelopes.Envelopes`, m, m/s²,
         Pa; the twist in m per 3 m base at the gauge) and ``mode_peaks`` (2, n_modes: every
-        mode's largest dynamic increment and acceleration, the modes behind a peak). Cars: ``max:<key>`` of
-        :class:`interaction.study.maxima.SpeedResult`. Both: ``speed`` and ``wall_s``.
+        mode's largest dynamic increment and acceleration, the modes behind a peak). Cars:
+        ``max:<key>`` of :class:`interaction.study.maxima.SpeedResult`. Both: ``speed`` and ``wall_s``.
     """
     t0 = time.perf_counter()
     train = trains[name]

@@ -25,8 +25,8 @@ def axle_series(results, speeds, stress_limit=None):
     dict
         ``speeds`` (n_v,), m/s; ``disp_max``, ``disp_min``, ``stat_max``, ``stat_min``,
         ``acc_max`` (n_v, n_rails, n_pts); ``twist_max`` (n_v, n_tw), m; ``stress_*``
-        (n_v, n_s); ``mode_peaks`` (n_v, 2, n_modes); ``x``, ``twist_x``; the per-speed maxima ``deck_acc``, ``deflection``,
-        ``twist_mm``, ``phi_dyn`` and ``valid`` (n_v,).
+        (n_v, n_s); ``mode_peaks`` (n_v, 2, n_modes); ``x``, ``twist_x``; the per-speed maxima
+        ``deck_acc``, ``deflection``, ``twist_mm``, ``phi_dyn`` and ``valid`` (n_v,).
     """
     R = [results[v] for v in speeds]
     s = {"kind": "axles", "speeds": np.asarray(speeds, dtype=float), "x": R[0]["x"],

@@ -250,7 +250,7 @@ def test_the_largest_peak_near_the_range_end_is_refined():
     # 21.6, 21.2 m/s² at the last speed, 3.5 % under the peak: the study's prominence counts
     # that fall and took the curve's largest value for a ripple; with the range's end left
     # open it is bracketed within 1 km/h like any other
-    from interaction.study.assess_peaks import local_maxima, range_prominence, refine_speeds
+    from interaction.study.assess_peaks import local_maxima, refine_speeds
     from interaction.resonance.peaks import relative_prominence
 
     def f(v):
@@ -260,7 +260,7 @@ def test_the_largest_peak_near_the_range_end_is_refined():
     y = f(grid)
     i = int(np.argmax(y))
     assert grid[i] == 414.0 and 0 < 1 - y[-1] / y[i] < 0.05
-    assert relative_prominence(y, i) < 0.05 and range_prominence(y, i) == np.inf
+    assert relative_prominence(y, i) < 0.05 and relative_prominence(y, i, open_ends=True) == np.inf
     assert i in local_maxima(y)
 
     def run(items):
