@@ -1,0 +1,93 @@
+"""Wall time, CPU and memory of ``train-bridge assess`` at its defaults, against the speed grid
+alone in the same run.
+
+Two runs of the command in fresh processes and fresh output folders, from cached modes
+(``--modes PATH``; the default ``out/modes.npz``, the reference girder's from
+``rebuild-modes -o out``, if it exists, else ``out_coarse/modes.npz``), ``--workers`` (2):
+
+1. the defaults: the ten HSLM-A trains and the paper's, 144-420 km/h every 5 km/h, every
+   resonance peak bracketed to 1 km/h (``peak_tol_kmh`` 1);
+2. the reference: the same grid alone (``--peak-tol-kmh 5``, the grid step: no speed is added),
+   so that the ratio is what the bracketing and the report cost over the grid's passages.
+
+Each row: the passages (from ``assessment.json``), the wall time, the CPU time of the command
+and its workers (``RUSAGE_CHILDREN``), the peak memory of the process tree
+(:class:`_common.PeakRSS`, proportional set sizes summed), and the load average before and
+after (other jobs share the cores).
+
+Run (from the repository root):
+      PYTHONPATH=. python benchmarks/bench_assess.py [--modes PATH] [--workers 2] [--keep DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import PeakRSS, table
+
+DEFAULT = ["out/modes.npz", "out_coarse/modes.npz"]
+
+
+def run(modes, out, workers, extra=()):
+    """One ``train-bridge assess`` in a fresh process: ``(wall s, CPU s, peak bytes, doc)``."""
+    cmd = [sys.executable, "-m", "interaction.study.cli", "-q", "assess", "--modes", str(modes),
+           "-o", str(out), "--workers", str(workers), *extra]
+    c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    with PeakRSS() as pk:
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+    doc = json.loads((Path(out) / "assessment.json").read_text())
+    return wall, cpu, pk.peak, doc
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--modes", default=next((p for p in DEFAULT if os.path.exists(p)), None))
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--keep", default=None, help="keep the two output folders under DIR")
+    args = ap.parse_args()
+    if args.modes is None:
+        ap.error("--modes: no out/modes.npz or out_coarse/modes.npz; give a modes file")
+    base = Path(args.keep or tempfile.mkdtemp(prefix="bench_assess_"))
+    load0 = os.getloadavg()[0]
+    cases = [("defaults (peaks bracketed to 1 km/h)", base / "defaults", ()),
+             ("the grid alone (--peak-tol-kmh 5)", base / "grid", ("--peak-tol-kmh", "5"))]
+    rows, got = [], {}
+    for name, out, extra in cases:
+        wall, cpu, peak, doc = run(args.modes, out, args.workers, extra)
+        got[name] = wall
+        n_peaks = sum(len(v) for v in doc["resonances"].values())
+        rows.append([name, f"{doc['provenance']['passages']} passages, {n_peaks} peaks",
+                     f"{wall / 60:.0f} min {wall % 60:04.1f} s", f"{cpu:.0f}",
+                     f"{peak / 2**30:.2f}"])
+    ref = got[cases[1][0]]
+    for r, (name, _, _) in zip(rows, cases):
+        r.append(f"{got[name] / ref:.2f}")
+    load1 = os.getloadavg()[0]
+    doc = json.loads((base / "defaults" / "assessment.json").read_text())
+    print(f"modes: {args.modes}: {doc['inputs']['n_modes']} modes; {args.workers} workers; "
+          f"machine: {os.cpu_count()} cores, load average {load0:.1f} before, {load1:.1f} after")
+    print()
+    print(table(rows, ["case", "size", "wall", "CPU (s)", "peak memory (GB)",
+                       "wall / the grid alone"]))
+    print()
+    for c in doc["checks"]:
+        print(f"  {c['name']}: {c['value']} (limit {c['limit']}) passed={c['passed']} "
+              f"valid={c['valid']} {c['train']} {c['speed_kmh']} km/h")
+    if not args.keep:
+        print(f"outputs in {base}")
+
+
+if __name__ == "__main__":
+    main()
