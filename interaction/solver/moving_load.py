@@ -318,7 +318,7 @@ def _second_pass(dq, qdd, Ys, keep_d, keep_a, PhiT, tws, nbs, dtype, refine):
     """The station envelopes from the first pass's samples, ``nbs`` samples per GEMM block:
     ``(env, tenv)`` (5, n_st; times in each quantity's samples) and the twist's ``(tmax,
     tmax_t)``."""
-    twist, idx, tj0, tw, W10, scale, _ = tws
+    twist, idx, tj0, tw, W10, scale = tws[:6]
     n_st = PhiT.shape[1]
     npt = n_st // 2 if twist else 0
     env, tenv, prev = np.full((5, n_st), -np.inf), np.zeros((5, n_st)), np.zeros((2, 3, n_st))
@@ -370,7 +370,7 @@ def _passage(bridge, train, speed, dt, t_after, rail_weights, static_correction,
     dq, qdd, Ys, peaks = _first_pass(bridge, ax, P, x0 + speed * t, sp, coef, dtype, block,
                                      stride, sd, x_gone, outs, outs_stat, outs_acc, n_acc)
     tws = _twist_setup(bridge, twist_base, gauge, rail_spacing)
-    keep_d, keep_a, bounds, scales = _mode_sets(peaks, n_acc, Ys, sp["phi_st"], tws[6], mode_tol)
+    keep_d, keep_a, bounds, scales = _mode_sets(peaks, n_acc, Ys, sp, tws, mode_tol)
     env, tenv, tmax, tmax_t = _second_pass(dq, qdd, Ys, keep_d, keep_a, sp["PhiT"], tws,
                                            block // stride, dtype, refine)
     tenv[:4] *= sd * dt
@@ -380,7 +380,7 @@ def _passage(bridge, train, speed, dt, t_after, rail_weights, static_correction,
                mode_tol=mode_tol, mode_bounds=bounds, mode_scales=scales, mode_peaks=peaks,
                force=force,
                static_correction=sp["res"] is not None, gauge=gauge, rail_spacing=rail_spacing,
-               rail_weights=sp["w"].tolist(), twist_base=twist_base, twist_idx=tws[1],
+               rail_weights=sp["w"].tolist(), twist_base=twist_base, twist_idx=tws[1].copy(),
                dtype=dtype.name, block=block, refine=bool(refine), stride=stride,
                disp_stride=disp_stride, cutoff_hz=fc, n_obs=len(bridge.obs_names))
     return _result(bridge, train, ctx, t, env, tenv, tmax, tmax_t * (sd * dt), outs, outs_stat,

@@ -50,7 +50,8 @@ def _peak_abs(env, tenv, j, p2, p1, c, g, refine):
 def _column_bounds(X, pv, absolute):
     """Per column of a block ``X`` (nb, n) with the two samples before it ``pv`` (2, n): the
     largest value a sample or a refined peak (:func:`_peak`) can take, ``max(p1) + max|c -
-    p2| / 8`` (of ``|X|`` with ``absolute``), and of ``-X`` (row 1)."""
+    p2| / 8`` (of ``|X|`` with ``absolute``), and of ``-X`` (row 1); and ``max|c - p2| / 8``,
+    the most a refined peak can exceed its middle sample."""
     nb, n = X.shape
     out = np.empty((2, n))
     hi = np.empty(n)
@@ -72,9 +73,10 @@ def _column_bounds(X, pv, absolute):
             if c < lo[j]:
                 lo[j] = c
     for j in range(n):
-        out[0, j] = hi[j] + 0.125 * dd[j]
-        out[1, j] = -lo[j] + 0.125 * dd[j]
-    return out
+        dd[j] *= 0.125
+        out[0, j] = hi[j] + dd[j]
+        out[1, j] = -lo[j] + dd[j]
+    return out, dd
 
 
 @njit(cache=True)
@@ -87,51 +89,79 @@ def _fold(X, m0, env, tenv, prev, both, absolute, refine):
     carried across blocks for the peak refinement (:func:`_peak`), updated.
 
     A station's envelope is swept only where the block can raise it (:func:`_column_bounds`:
-    no sample or refined peak of the block reaches the running maximum elsewhere): once the
-    maxima are set, most stations skip most blocks, with the same result as sweeping them
-    (the bound is of the same floating-point operations)."""
+    no sample or refined peak of the block reaches the running maximum elsewhere), and within
+    the sweep :func:`_peak` runs only where the sample or the one before it reaches the
+    threshold ``max(env, hi) - dd / 8`` (``hi`` the block's largest sample, ``dd / 8`` the
+    most a refined peak exceeds its middle sample): the envelope after the block is at least
+    ``max(env, hi)``, and a sample or a parabola below the threshold cannot reach it. The
+    result is that of sweeping every sample (the same operations on the samples that can
+    count, in the same order); the rows are swept in memory order."""
     nb, n = X.shape
-    bd = _column_bounds(X, prev, absolute)
+    bd, dd8 = _column_bounds(X, prev, absolute)
+    sel = np.empty(n, np.int64)
+    thr = np.full((2, n), np.inf)
+    ns = 0
     for j in range(n):
         k0 = bd[0, j] > env[0, j]
         k1 = both and bd[1, j] > env[1, j]
-        x1, x2 = prev[0, j], prev[1, j]
         if k0 or k1:
-            for m in range(nb):
-                g = m0 + m
+            sel[ns] = j
+            ns += 1
+            if k0:
+                thr[0, j] = max(env[0, j], bd[0, j] - dd8[j]) - dd8[j]
+            if k1:
+                thr[1, j] = max(env[1, j], bd[1, j] - dd8[j]) - dd8[j]
+    if ns:
+        x1 = prev[0].copy()
+        x2 = prev[1].copy()
+        e0, t0 = env[0], tenv[0]
+        r1 = min(1, env.shape[0] - 1)
+        e1, t1 = env[r1], tenv[r1]
+        for m in range(nb):
+            g = m0 + m
+            for jj in range(ns):
+                j = sel[jj]
                 x = np.float64(X[m, j])
+                p1 = x1[j]
                 if absolute:
-                    _peak_abs(env[0], tenv[0], j, x2, x1, x, g, refine)
+                    if abs(x) >= thr[0, j] or abs(p1) >= thr[0, j]:
+                        _peak_abs(e0, t0, j, x2[j], p1, x, g, refine)
                 else:
-                    if k0:
-                        _peak(env[0], tenv[0], j, x2, x1, x, g, refine)
-                    if k1:
-                        _peak(env[1], tenv[1], j, -x2, -x1, -x, g, refine)
-                x2, x1 = x1, x
-        else:
-            for m in range(max(nb - 2, 0), nb):
-                x2, x1 = x1, np.float64(X[m, j])
-        prev[0, j], prev[1, j] = x1, x2
+                    if x >= thr[0, j] or p1 >= thr[0, j]:
+                        _peak(e0, t0, j, x2[j], p1, x, g, refine)
+                    if -x >= thr[1, j] or -p1 >= thr[1, j]:
+                        _peak(e1, t1, j, -x2[j], -p1, -x, g, refine)
+                x2[j] = p1
+                x1[j] = x
+    if nb >= 2:
+        for j in range(n):
+            prev[0, j] = np.float64(X[nb - 1, j])
+            prev[1, j] = np.float64(X[nb - 2, j])
+    elif nb == 1:
+        for j in range(n):
+            prev[1, j] = prev[0, j]
+            prev[0, j] = np.float64(X[0, j])
 
 
 @njit(cache=True)
 def _twist_fold(Y, U, m0, idx, j0, w, tmax, tmax_t, tprev, scale, refine):
     """Fold a block's twist ``sum_p w[i, p] U[j0[i] + p] - U[idx[i]]`` into ``tmax``, ``tmax_t``
-    (``tprev`` (2, n_tw): its two samples before the block). ``U`` (nb, n_pts): the
-    cross-level; ``scale`` > 0: ``U`` is not read but formed row by row from ``Y``,
-    ``(Y[:, :n_pts] - Y[:, n_pts:2 n_pts]) scale`` (two rails on the same stations)."""
+    (``tprev`` (2, n_tw): its two samples before the block) by :func:`_fold` of ``|twist|``.
+    ``U`` (nb, n_pts): the cross-level; ``scale`` > 0: ``U`` is not read but formed row by
+    row from ``Y``, ``(Y[:, :n_pts] - Y[:, n_pts:2 n_pts]) scale`` (two rails on the same
+    stations)."""
     npt = U.shape[1]
     u = np.empty(npt)
+    tb = np.empty((Y.shape[0], idx.shape[0]))
     for m in range(Y.shape[0]):
-        g = m0 + m
         for j in range(npt):
             u[j] = (Y[m, j] - Y[m, npt + j]) * scale if scale > 0 else U[m, j]
         for i in range(idx.shape[0]):
             tw = -u[idx[i]]
             for p in range(4):
                 tw += w[i, p] * u[j0[i] + p]
-            _peak_abs(tmax, tmax_t, i, tprev[1, i], tprev[0, i], tw, g, refine)
-            tprev[1, i], tprev[0, i] = tprev[0, i], tw
+            tb[m, i] = tw
+    _fold(tb, m0, tmax.reshape(1, -1), tmax_t.reshape(1, -1), tprev, False, True, refine)
 
 
 @njit(cache=True)

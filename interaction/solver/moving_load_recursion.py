@@ -134,7 +134,9 @@ def step_coefficients(omega, zeta, dt, force="cubic"):
     return out
 
 
-@njit(cache=True)
+# fastmath: the outputs' sums over the modes vectorise once reassociated (a rounding-level
+# change; 0.70 x the recursion's time on the coarse girder)
+@njit(cache=True, fastmath=True)
 def _recur(coef, w2, cdamp, F, state, rows, dq, qdd, out_d, out_s, out_a, stride_a=1, stride_d=1):
     """Advance the modes over a block of ``nb = out_d.shape[0]`` steps; ``F`` (nb + 1, n_m):
     the modal forces of the loads pushing down (``p = -F``) at the block's steps and the one

@@ -127,7 +127,7 @@ def loaded_ranges(S, col0, npts):
     return out
 
 
-def kept_modes(peak, shapes, scale, tol):
+def kept_modes(peak, shapes, scale, tol, colmax=None):
     """The modes an output cannot leave out: all but the largest set ``D`` (smallest bounds
     first) whose bound ``max_j sum_{n in D} |Phi_jn| max_t |x_n(t)|`` is at most ``tol * scale``.
 
@@ -144,6 +144,8 @@ def kept_modes(peak, shapes, scale, tol):
         The output's rows ``Phi_jn`` (their absolute values are read).
     scale, tol : float
         The output's own scale and the relative bound.
+    colmax : ndarray, shape (n_m,), optional
+        ``max_j |Phi_jn|``, when the caller holds it (computed otherwise).
 
     Returns
     -------
@@ -162,13 +164,20 @@ def kept_modes(peak, shapes, scale, tol):
     ([0, 3], 3e-09)
     """
     peak = np.asarray(peak, dtype=float)
-    At = np.abs(np.asarray(shapes, dtype=float).T) * peak[:, None]      # (n_m, n_rows)
-    order = np.argsort(At.max(axis=1), kind="stable")
-    At = At[order]
+    shapes = np.asarray(shapes, dtype=float)
+    if colmax is None:
+        colmax = np.abs(shapes).max(axis=0) if shapes.shape[0] else np.zeros_like(peak)
+    own = np.asarray(colmax, dtype=float) * peak
+    # a mode whose own bound exceeds the limit is never left out, and the modes are taken
+    # smallest bound first: only those within it are summed (the same set, the same sums)
+    cand = np.flatnonzero(own <= tol * scale)
+    order = cand[np.argsort(own[cand], kind="stable")]
+    At = np.abs(shapes[:, order].T) * peak[order, None]                 # (n_cand, n_rows)
     np.cumsum(At, axis=0, out=At)                 # the rows contiguous: a vectorised sweep
-    worst = At.max(axis=1)                        # non-decreasing in the set's size
+    worst = At.max(axis=1) if At.shape[1] else np.zeros(order.size)    # non-decreasing
     n_drop = int(np.searchsorted(worst, tol * scale, side="right"))
-    return np.sort(order[n_drop:]), float(worst[n_drop - 1]) if n_drop else 0.0
+    keep = np.setdiff1d(np.arange(peak.size), order[:n_drop], assume_unique=True)
+    return keep, float(worst[n_drop - 1]) if n_drop else 0.0
 
 
 def _station_space(bridge, rail_weights, static_correction, dtype):
@@ -204,6 +213,7 @@ def _build_station_space(bridge, w, rail_weights, static_correction, dtype):
     n_obs, n_s = len(bridge.obs_names), len(bridge.stress_names)
     return dict(
         w=w, X=X, C=Ccard, npts=npts, lo=lo, hi=hi, res=res, phi_st=phi_st,
+        phi_max=np.abs(phi_st).max(axis=0),
         col0=np.concatenate([[0], np.cumsum(npts)[:-1]]).astype(np.int64),
         rx=np.zeros(0) if res is None else np.ascontiguousarray(res.x),
         KT=np.ascontiguousarray(-Kst.T, dtype=dtype),      # the loads' sign (down) folded in
@@ -226,14 +236,28 @@ def _gemm_loaded(S, ranges, B, out):
 
 
 def _twist_setup(bridge, twist_base, gauge, rail_spacing):
-    """The twist operator on rail 0's stations: ``(twist, idx, j0, weights, W10, scale, T)``,
-    with ``W10`` reading rail 1 at rail 0's stations (None when they share them), ``scale``
-    the cross-level at the gauge per unit difference of the rails' deflections and ``T``
-    (n_tw, n_stations) the twist of the station deflections as a sparse matrix."""
-    nr, npt = bridge.rail_x.shape
+    """The twist operator on rail 0's stations: ``(twist, idx, j0, weights, W10, scale, T,
+    Tphi, Tphi_max)``, with ``W10`` reading rail 1 at rail 0's stations (None when they share
+    them), ``scale`` the cross-level at the gauge per unit difference of the rails'
+    deflections, ``T`` (n_tw, n_stations) the twist of the station deflections as a sparse
+    matrix, ``Tphi = T Phi_st`` the modes' twists and ``Tphi_max`` their largest magnitudes.
+    Cached on the bridge per (base, gauge, rail spacing), as :func:`_station_space` is."""
+    key = ("twist", float(twist_base), float(gauge), float(rail_spacing), id(bridge.rail_x),
+           id(bridge.rail_phi))
+    cache = bridge.__dict__.setdefault("_station_cache", {})
+    if cache.get("twist_key") != key:
+        cache["twist_key"], cache["twist"] = key, _build_twist(bridge, twist_base, gauge,
+                                                               rail_spacing)
+    return cache["twist"]
+
+
+def _build_twist(bridge, twist_base, gauge, rail_spacing):
+    """:func:`_twist_setup`, built."""
+    nr, npt, nm = bridge.rail_phi.shape
     if nr < 2:
         return (False, np.zeros(0, dtype=int), np.zeros(0, dtype=np.int64), np.zeros((0, 4)),
-                None, 0.0, scipy.sparse.csr_matrix((0, nr * npt)))
+                None, 0.0, scipy.sparse.csr_matrix((0, nr * npt)), np.zeros((0, nm)),
+                np.zeros(nm))
     idx, tj0, tw = twist_operator(bridge.rail_x[0], twist_base)
     same = np.array_equal(bridge.rail_x[0], bridge.rail_x[1])
     W10 = None if same else interpolation_matrix(bridge.rail_x[1], bridge.rail_x[0])
@@ -244,26 +268,46 @@ def _twist_setup(bridge, twist_base, gauge, rail_spacing):
     cross = np.zeros((npt, nr * npt))
     cross[:, :npt] = np.eye(npt)
     cross[:, npt:2 * npt] = -(np.eye(npt) if W10 is None else W10)
-    return True, idx, tj0, tw, W10, scale, scipy.sparse.csr_matrix(scale * Tw @ cross)
+    T = scipy.sparse.csr_matrix(scale * Tw @ cross)
+    Tphi = T @ bridge.rail_phi.reshape(nr * npt, nm)
+    Tphi_max = np.abs(Tphi).max(axis=0) if idx.size else np.zeros(nm)
+    return True, idx, tj0, tw, W10, scale, T, Tphi, Tphi_max
 
 
-def _mode_sets(peaks, n_acc, Ys, phi_st, T, mode_tol):
+@njit(cache=True)
+def _csr_absmax(indptr, indices, data, Y):
+    """``max |Y @ T.T|`` over every row of ``Y`` (n, n_cols) and row of the CSR matrix ``T``
+    (its ``indptr``, ``indices``, ``data``), summed in float64."""
+    out = 0.0
+    for m in range(Y.shape[0]):
+        for i in range(indptr.shape[0] - 1):
+            s = 0.0
+            for k in range(indptr[i], indptr[i + 1]):
+                s += data[k] * np.float64(Y[m, indices[k]])
+            out = max(out, abs(s))
+    return out
+
+
+def _mode_sets(peaks, n_acc, Ys, sp, tws, mode_tol):
     """The modes the deflection (with the twist) and the acceleration keep
     (:func:`interaction.solver.moving_load_stations.kept_modes`), and the bounds left out
-    relative to each output's scale, and the scales (m; m at the gauge; m/s2).""" 
+    relative to each output's scale, and the scales (m; m at the gauge; m/s2). ``sp``: the
+    station space (:func:`_station_space`), ``tws``: the twist (:func:`_twist_setup`)."""
     pd, pa = peaks[0], peaks[1, :n_acc]
+    phi_st, colmax = sp["phi_st"], sp["phi_max"]
+    T, Tphi, Tphi_max = tws[6], tws[7], tws[8]
     scale_d = float(np.abs(Ys).max())
-    keep_d, bound_d = kept_modes(pd, phi_st, scale_d, mode_tol)
+    keep_d, bound_d = kept_modes(pd, phi_st, scale_d, mode_tol, colmax)
     bounds = dict(disp=bound_d / scale_d if scale_d > 0 else 0.0)
     scales = dict(disp=scale_d)
     if T.shape[0]:
-        scale_t = float(np.abs(T @ np.ascontiguousarray(Ys.T, dtype=float)).max())
-        keep_t, bound_t = kept_modes(pd, T @ phi_st, scale_t, mode_tol)
+        scale_t = _csr_absmax(T.indptr, T.indices, T.data, Ys)
+        keep_t, bound_t = kept_modes(pd, Tphi, scale_t, mode_tol, Tphi_max)
         keep_d = np.union1d(keep_d, keep_t)
         bounds["twist"] = bound_t / scale_t if scale_t > 0 else 0.0
         scales["twist"] = scale_t
-    scale_a = float((pa * np.abs(phi_st[:, :n_acc]).max(axis=0)).max()) if n_acc else 0.0
-    keep_a, bound_a = kept_modes(pa, phi_st[:, :n_acc], scale_a, mode_tol)
+    scale_a = float((pa * colmax[:n_acc]).max()) if n_acc else 0.0
+    keep_a, bound_a = kept_modes(pa, phi_st[:, :n_acc], scale_a, mode_tol, colmax[:n_acc])
     bounds["acc"] = bound_a / scale_a if scale_a > 0 else 0.0
     scales["acc"] = scale_a
     return keep_d, keep_a, bounds, scales

@@ -16,6 +16,7 @@ from interaction.solver.moving_load_stations import (
     _spread_loads,
     _spread_loads_numpy,
     cardinal_band,
+    kept_modes,
 )
 from interaction.solver.track_lines import line_coefficients
 
@@ -162,6 +163,54 @@ def test_reduce_matches_its_numpy_twin():
             np.testing.assert_array_equal(outs[0][0][4], np.abs(Aa).max(0))
         else:                          # the parabola's peak is never below the samples
             assert (outs[0][0][0] >= Y.max(0)).all() and (outs[0][0][4] >= np.abs(Aa).max(0)).all()
+
+
+def test_fold_over_many_blocks_of_a_growing_oscillation_sweeps_what_counts():
+    """A resonance building up over ten blocks (two tones, the amplitude growing, noise): each
+    block raises most envelopes, and within a block the fold refines only the samples that
+    can reach its maximum; the result is the numpy twin's, which refines every sample."""
+    n_st, npt, nb = 8, 4, 16
+    x = np.linspace(0.0, 6.0, npt)
+    idx, j0, w = twist_operator(x, 3.0)
+    rng = np.random.default_rng(3)
+    t = np.arange(10 * nb)[:, None]
+    ph = rng.uniform(0, 2 * np.pi, size=(2, n_st))
+    sig = (t / t.size) * (np.sin(2 * np.pi * t / 9.3 + ph[0]) + 0.3 * np.sin(2 * np.pi * t / 3.1 + ph[1]))
+    sig += 0.01 * rng.normal(size=sig.shape)
+    outs = []
+    for fn in (_reduce, _reduce_numpy):
+        env, tenv = np.full((5, n_st), -np.inf), np.zeros((5, n_st))
+        prev, tprev = np.zeros((2, 3, n_st)), np.zeros((2, idx.size))
+        tmax, tmax_t = np.full(idx.size, -1.0), np.zeros(idx.size)
+        for m0 in range(0, t.size, nb):
+            Y = sig[m0:m0 + nb]
+            fn(Y, 0.5 * Y, -Y, Y[:, :npt], m0, idx, j0, w, env, tenv, prev, tmax, tmax_t, tprev,
+               0.0, True)
+        outs.append((env, tenv, tmax, tmax_t))
+    for a, b in zip(*outs):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=0)
+    late = outs[0][1][0] > 5 * nb            # the maxima come late: the later blocks raised them
+    assert late.mean() > 0.5
+
+
+def test_kept_modes_sums_only_the_modes_within_the_bound():
+    """The modes left out are the largest smallest-bound-first set whose summed bound stays
+    within ``tol * scale``: the same set and bound as summing every mode in that order."""
+    rng = np.random.default_rng(5)
+    shapes = rng.normal(size=(40, 300)) * np.logspace(0, -6, 300)
+    peak = rng.uniform(0.1, 1.0, 300)
+    At = np.abs(shapes.T) * peak[:, None]
+    order = np.argsort(At.max(axis=1), kind="stable")
+    worst = np.cumsum(At[order], axis=0).max(axis=1)
+    for tol in (0.0, 1e-7, 1e-4, 1e-2, 0.9):
+        n_drop = int(np.searchsorted(worst, tol, side="right"))
+        keep, bound = kept_modes(peak, shapes, 1.0, tol)
+        np.testing.assert_array_equal(keep, np.sort(order[n_drop:]))
+        assert bound == (worst[n_drop - 1] if n_drop else 0.0) and bound <= tol
+        keep2, bound2 = kept_modes(peak, shapes, 1.0, tol, colmax=np.abs(shapes).max(axis=0))
+        np.testing.assert_array_equal(keep2, keep)
+        assert bound2 == bound
+    assert 0 < kept_modes(peak, shapes, 1.0, 1e-4)[0].size < 300
 
 
 def test_peak_refinement_of_a_sampled_sine():
