@@ -13,6 +13,7 @@ largest modal response there, with its order ``i`` of ``v = f D / i``) are writt
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import logging
 import time
@@ -20,14 +21,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..solver.trains import Train
-from . import store
+from . import executors, store
 from .assess_checks import make_checks
 from .assess_config import PACKAGED_RAIL_SPACING_M, AssessConfig
 from .assess_lm71 import lm71_rail_deflection, lm71_stress
 from .assess_peaks import modes_behind, refine_speeds
-from .assess_runs import run_items
+from .assess_runs import run_items, run_passage
 from .assess_series import axle_series, car_series
 from .en1991 import (
     assessment_speeds_kmh,
@@ -128,6 +130,13 @@ def _prepare_trains(bridge, cfg, store_dir):
 
 
 def _code_context(bridge, cfg):
+    """The code's factors and the LM71 static response, on one BLAS thread: formed while the
+    workers' passages hold the cores."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _code_context_on(bridge, cfg)
+
+
+def _code_context_on(bridge, cfg):
     spans = cfg.spans_m or bridge.meta.get("spans")
     if not spans:
         spans = [bridge.x_end - bridge.x_start]
@@ -189,16 +198,23 @@ def run_assessment(bridge, cfg: AssessConfig, out_dir, quiet=False, modes_label=
     grid = assessment_speeds_kmh(cfg.line_speed_kmh, cfg.speed_step_kmh)
     results, computed = {}, [0]
 
+    # one pool of workers for every round of the refinement: each starts, receives the
+    # bridges and builds their caches once (a pool per round cost ~4 s a round on the
+    # reference girder)
+    procs = (executors.open_pool(cfg.workers, run_passage, bridges, trains)
+             if int(cfg.workers) > 1 and not cfg.scheduler else contextlib.nullcontext())
+
     def run(items):
         """Run the passages of one round (all trains at once) and keep them."""
         got, n = run_items(items, bridges, trains, settings, common, store_dir, cfg.workers,
-                           cfg.scheduler, cfg.scheduler_timeout, quiet, results)
+                           cfg.scheduler, cfg.scheduler_timeout, quiet, results,
+                           pool=None if isinstance(procs, contextlib.nullcontext) else procs)
         computed[0] += n
         return got
 
     # the LM71 influence lines and the code's factors need no passage: formed in a thread of
     # this process while the workers run the passages, not after them
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    with procs, ThreadPoolExecutor(max_workers=1) as pool:
         code_ctx = pool.submit(_code_context, bridge, cfg)
         peaks = refine_speeds(run, list(trains), grid, cfg.speed_step_kmh, cfg.peak_tol_kmh,
                               float(grid[0]), float(grid[-1]))

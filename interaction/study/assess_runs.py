@@ -111,7 +111,7 @@ def _progress(n, quiet):
 
 
 def run_items(items, bridges, trains, settings, common, store_dir, workers=1, scheduler=None,
-              scheduler_timeout=10.0, quiet=False, results=None):
+              scheduler_timeout=10.0, quiet=False, results=None, pool=None):
     """Load or compute every (train, speed) of ``items``; each computed one stored at once.
 
     Parameters
@@ -133,6 +133,10 @@ def run_items(items, bridges, trains, settings, common, store_dir, workers=1, sc
         No progress bar.
     results : dict, optional
         ``{(name, speed): result}`` already in memory (not loaded again).
+    pool : concurrent.futures.ProcessPoolExecutor, optional
+        Worker processes kept across calls (:func:`interaction.study.executors.open_pool` of
+        :func:`run_passage` with ``bridges`` and ``trains``), used instead of starting
+        ``workers`` new ones.
 
     Returns
     -------
@@ -190,11 +194,11 @@ def run_items(items, bridges, trains, settings, common, store_dir, workers=1, sc
                 executors.run_dask(client, run_passage, bridges, trains, todo, args, done, speeds)
             finally:
                 client.close()
-        elif int(workers) == 1 or len(todo) <= 1:
+        elif pool is None and (int(workers) == 1 or len(todo) <= 1):
             executors.run_serial(run_passage, bridges, trains, todo, args, done, speeds)
-        else:
+        elif todo:
             executors.run_pool(int(workers), run_passage, bridges, trains, todo, args, done,
-                               speeds)
+                               speeds, pool=pool)
     finally:
         if bar is not None:
             bar.close()

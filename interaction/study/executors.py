@@ -13,8 +13,8 @@ import pickle
 
 from fem.processes import die_with_parent
 
-__all__ = ["SchedulerUnreachableError", "SweepRunError", "run_serial", "run_pool", "run_dask",
-           "connect"]
+__all__ = ["SchedulerUnreachableError", "SweepRunError", "run_serial", "run_pool", "open_pool",
+           "run_dask", "connect"]
 
 
 class SchedulerUnreachableError(ConnectionError, ValueError):
@@ -88,7 +88,7 @@ def _in_worker(*a):
     return _WORKER_STATE["fn"](_WORKER_STATE["bridge"], _WORKER_STATE["train"], *a)
 
 
-def run_pool(workers, fn, bridge, train, todo, args, done, speeds):
+def run_pool(workers, fn, bridge, train, todo, args, done, speeds, pool=None):
     """Run the speeds on ``workers`` local processes (``concurrent.futures``).
 
     The bridge and train are pickled once and unpickled once per worker (pool initializer);
@@ -101,6 +101,9 @@ def run_pool(workers, fn, bridge, train, todo, args, done, speeds):
         Processes (at most ``len(todo)`` are started).
     fn, bridge, train, todo, args, done, speeds
         As :func:`run_serial`; ``fn`` and the values ``args`` returns must be picklable.
+    pool : concurrent.futures.ProcessPoolExecutor, optional
+        A pool of :func:`open_pool` with the same ``fn``, bridge and train, kept across calls
+        (its workers already hold them); ``workers`` is then not read.
 
     Raises
     ------
@@ -114,22 +117,58 @@ def run_pool(workers, fn, bridge, train, todo, args, done, speeds):
     >>> sorted(out.items())
     [(0, 2), (1, 2), (2, 4)]
     """
+    if pool is not None:
+        _run_on(pool, todo, args, done, speeds)
+        return
+    with open_pool(min(workers, len(todo)), fn, bridge, train) as ex:
+        _run_on(ex, todo, args, done, speeds)
+
+
+def open_pool(workers, fn, bridge, train):
+    """A process pool whose ``workers`` processes each hold ``bridge`` and ``train`` (pickled
+    once, unpickled once per worker) for :func:`run_pool` calls of ``fn``: a run of several
+    rounds (the assessment's peak refinement) starts its workers, and builds their caches,
+    once.
+
+    Examples
+    --------
+    >>> out = {}
+    >>> with open_pool(2, max, 1, 2) as pool:
+    ...     for r in range(2):
+    ...         run_pool(2, max, 1, 2, [0, 1], lambda i: (3 * i + r,), out.__setitem__,
+    ...                  [10.0] * 2, pool=pool)
+    >>> sorted(out.items())
+    [(0, 2), (1, 4)]
+    """
     payload = pickle.dumps((bridge, train), protocol=pickle.HIGHEST_PROTOCOL)
-    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_init_worker,
-                                initargs=(payload, fn)) as ex:
-        futs = {ex.submit(_in_worker, *args(i)): i for i in todo}
-        try:
-            for f in cf.as_completed(futs):
-                i = futs[f]
-                try:
-                    r = f.result()
-                except Exception as e:
-                    raise _failed(speeds[i], e) from e
-                done(i, r)
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    ex = cf.ProcessPoolExecutor(max_workers=max(1, int(workers)), initializer=_init_worker,
+                                initargs=(payload, fn))
+    # the workers are forked now, before the caller starts a thread of its own: a fork while
+    # another thread is inside a multithreaded BLAS call left that call spinning for good
+    # (seen with the assessment's LM71 thread; the first submit forks every worker)
+    ex.submit(_ready).result()
+    return ex
+
+
+def _ready():
+    """Nothing: run once in a new pool to start its workers."""
+
+
+def _run_on(ex, todo, args, done, speeds):
+    """Submit ``todo`` to the pool ``ex``; each result to ``done`` as it completes."""
+    futs = {ex.submit(_in_worker, *args(i)): i for i in todo}
+    try:
+        for f in cf.as_completed(futs):
+            i = futs[f]
+            try:
+                r = f.result()
+            except Exception as e:
+                raise _failed(speeds[i], e) from e
+            done(i, r)
+    except BaseException:
+        for f in futs:
+            f.cancel()
+        raise
 
 
 def connect(scheduler, timeout):

@@ -147,6 +147,33 @@ def test_lm71_deflection_of_a_simply_supported_beam():
     assert lm71_rail_deflection(b, alpha=1.21)[0, 100] == pytest.approx(1.21 * ours, rel=1e-9)
 
 
+def test_two_worker_processes_kept_across_the_rounds_give_the_same_assessment(assessed,
+                                                                                  tmp_path):
+    """The fixture's assessment on one process and on two worker processes (one pool for the
+    grid and every refinement round), each into a folder of its own: the same passages
+    (speeds), checks and resonances."""
+    modes, _ = assessed
+    out1, out2 = tmp_path / "one", tmp_path / "two"
+    args = [a if a != "1" else "2" for a in ARGS]
+    assert args[-2:] == ["--workers", "2"]
+    assert cli.main(["-q", "assess", "--modes", str(modes), *ARGS, "-o", str(out1)]) == 0
+    assert cli.main(["-q", "assess", "--modes", str(modes), *args, "-o", str(out2)]) == 0
+    d1, d2 = (json.loads((o / "assessment.json").read_text()) for o in (out1, out2))
+    assert d1["provenance"]["passages"] == d2["provenance"]["passages"] > 2 * 5
+    for a, b in zip(d1["checks"], d2["checks"]):
+        assert (a["name"], a["train"], a["speed_kmh"], a["passed"]) == (b["name"], b["train"],
+                                                                      b["speed_kmh"], b["passed"])
+        if a["value"] is not None:
+            assert b["value"] == pytest.approx(a["value"], rel=1e-12)
+    for t in d1["resonances"]:
+        assert [p["speed_kmh"] for p in d1["resonances"][t]] == [
+            p["speed_kmh"] for p in d2["resonances"][t]]
+    r1, r2 = (list(csv.reader((o / "maxima.csv").open())) for o in (out1, out2))
+    assert [r[:2] for r in r1] == [r[:2] for r in r2]
+    np.testing.assert_allclose(np.array([r[2:6] for r in r1[1:]], float),
+                               np.array([r[2:6] for r in r2[1:]], float), rtol=1e-12)
+
+
 def test_lift_off_marks_the_result_invalid(tmp_path):
     """The paper's train at 144 km/h on a 25 m beam of 3 t/m at 1.6 Hz (resonance 25 m x 1.6 Hz
     = 144 km/h) through simulate: the wheels lift off (smallest contact force 0), and every
