@@ -12,8 +12,8 @@ Two runs of the command in fresh processes and fresh output folders, from cached
 
 Each row: the passages (from ``assessment.json``), the wall time, the CPU time of the command
 and its workers (``RUSAGE_CHILDREN``), the peak memory of the process tree
-(:class:`_common.PeakRSS`, proportional set sizes summed), and the load average before and
-after (other jobs share the cores).
+(:class:`_common.PeakRSS`, proportional set sizes summed, sampled every 0.5 s: see
+:func:`run`), and the load average before and after (other jobs share the cores).
 
 Run (from the repository root):
       PYTHONPATH=. python benchmarks/bench_assess.py [--modes PATH] [--workers 2] [--keep DIR]
@@ -42,7 +42,10 @@ def run(modes, out, workers, extra=()):
            "-o", str(out), "--workers", str(workers), *extra]
     c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    with PeakRSS() as pk:
+    # sampled every 0.5 s, not 10 ms: reading a worker's memory takes its memory-map lock,
+    # and the peak is of a minutes-long run whose passages each hold their arrays for a
+    # second or more
+    with PeakRSS(dt=0.5) as pk:
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -69,7 +72,7 @@ def main():
         got[name] = wall
         n_peaks = sum(len(v) for v in doc["resonances"].values())
         rows.append([name, f"{doc['provenance']['passages']} passages, {n_peaks} peaks",
-                     f"{wall / 60:.0f} min {wall % 60:04.1f} s", f"{cpu:.0f}",
+                     f"{int(wall // 60)} min {wall % 60:04.1f} s", f"{cpu:.0f}",
                      f"{peak / 2**30:.2f}"])
     ref = got[cases[1][0]]
     for r, (name, _, _) in zip(rows, cases):
