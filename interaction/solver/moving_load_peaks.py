@@ -49,9 +49,9 @@ def _peak_abs(env, tenv, j, p2, p1, c, g, refine):
 @njit(cache=True)
 def _column_bounds(X, pv, absolute):
     """Per column of a block ``X`` (nb, n) with the two samples before it ``pv`` (2, n): the
-    largest value a sample or a refined peak (:func:`_peak`) can take, ``max(p1) + max|c -
-    p2| / 8`` (of ``|X|`` with ``absolute``), and of ``-X`` (row 1); and ``max|c - p2| / 8``,
-    the most a refined peak can exceed its middle sample."""
+    largest sample ``max(p1)`` (of ``|X|`` with ``absolute``) and that of ``-X`` (row 1), and
+    ``max|c - p2| / 8``, the most a refined peak (:func:`_peak`) can exceed its middle
+    sample: no sample or refined peak of the block exceeds their sum."""
     nb, n = X.shape
     out = np.empty((2, n))
     hi = np.empty(n)
@@ -74,8 +74,8 @@ def _column_bounds(X, pv, absolute):
                 lo[j] = c
     for j in range(n):
         dd[j] *= 0.125
-        out[0, j] = hi[j] + dd[j]
-        out[1, j] = -lo[j] + dd[j]
+        out[0, j] = hi[j]
+        out[1, j] = -lo[j]
     return out, dd
 
 
@@ -97,20 +97,20 @@ def _fold(X, m0, env, tenv, prev, both, absolute, refine):
     result is that of sweeping every sample (the same operations on the samples that can
     count, in the same order); the rows are swept in memory order."""
     nb, n = X.shape
-    bd, dd8 = _column_bounds(X, prev, absolute)
+    top, dd8 = _column_bounds(X, prev, absolute)
     sel = np.empty(n, np.int64)
     thr = np.full((2, n), np.inf)
     ns = 0
     for j in range(n):
-        k0 = bd[0, j] > env[0, j]
-        k1 = both and bd[1, j] > env[1, j]
+        k0 = top[0, j] + dd8[j] > env[0, j]
+        k1 = both and top[1, j] + dd8[j] > env[1, j]
         if k0 or k1:
             sel[ns] = j
             ns += 1
             if k0:
-                thr[0, j] = max(env[0, j], bd[0, j] - dd8[j]) - dd8[j]
+                thr[0, j] = max(env[0, j], top[0, j]) - dd8[j]
             if k1:
-                thr[1, j] = max(env[1, j], bd[1, j] - dd8[j]) - dd8[j]
+                thr[1, j] = max(env[1, j], top[1, j]) - dd8[j]
     if ns:
         x1 = prev[0].copy()
         x2 = prev[1].copy()

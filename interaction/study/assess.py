@@ -198,24 +198,22 @@ def run_assessment(bridge, cfg: AssessConfig, out_dir, quiet=False, modes_label=
     grid = assessment_speeds_kmh(cfg.line_speed_kmh, cfg.speed_step_kmh)
     results, computed = {}, [0]
 
-    # one pool of workers for every round of the refinement: each starts, receives the
-    # bridges and builds their caches once (a pool per round cost ~4 s a round on the
-    # reference girder)
+    # one pool of workers for every round of the refinement: each worker starts, receives the
+    # bridges and builds their caches once, not once a round
     procs = (executors.open_pool(cfg.workers, run_passage, bridges, trains)
-             if int(cfg.workers) > 1 and not cfg.scheduler else contextlib.nullcontext())
+             if int(cfg.workers) > 1 and not cfg.scheduler else None)
 
     def run(items):
         """Run the passages of one round (all trains at once) and keep them."""
         got, n = run_items(items, bridges, trains, settings, common, store_dir, cfg.workers,
-                           cfg.scheduler, cfg.scheduler_timeout, quiet, results,
-                           pool=None if isinstance(procs, contextlib.nullcontext) else procs)
+                           cfg.scheduler, cfg.scheduler_timeout, quiet, results, pool=procs)
         computed[0] += n
         return got
 
     # the LM71 influence lines and the code's factors need no passage: formed in a thread of
     # this process while the workers run the passages, not after them
-    with procs, ThreadPoolExecutor(max_workers=1) as pool:
-        code_ctx = pool.submit(_code_context, bridge, cfg)
+    with procs or contextlib.nullcontext(), ThreadPoolExecutor(max_workers=1) as thread:
+        code_ctx = thread.submit(_code_context, bridge, cfg)
         peaks = refine_speeds(run, list(trains), grid, cfg.speed_step_kmh, cfg.peak_tol_kmh,
                               float(grid[0]), float(grid[-1]))
         ctx = code_ctx.result()
