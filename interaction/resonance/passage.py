@@ -24,7 +24,8 @@ from .closed_form import ResonanceInputError
 __all__ = ["ModalPassage", "modal_passage"]
 
 
-@njit(cache=True)
+# nogil: the passages of several speeds (each its own call) may run on threads
+@njit(cache=True, nogil=True)
 def _axle_forces(s, ax, P, g0, g1, dx, length, F, Fs):
     """Add every axle's generalized force ``P g(s + a)`` and its slope to the rows of F, Fs.
 

@@ -19,7 +19,7 @@ from fem.jit import invalidate_stale_cache
 
 from .envelopes import twist_operator
 from .integrator_steps import segment
-from .residual import interpolation_matrix, stencil
+from .residual import interpolation_matrix, stencil_in
 from .track_lines import eval_lines, line_coefficients
 
 invalidate_stale_cache(__name__, [".integrator_steps", ".residual"])
@@ -32,8 +32,9 @@ def cardinal_band(C, rtol=1e-15):
 
     The cardinal functions of a cubic spline decay by ``2 - sqrt(3)`` = 0.268 per station away
     from their own (de Boor, *A Practical Guide to Splines*, ch. V): on a segment only the
-    ~25 stations either side carry coefficients above 1e-15 of the largest, and the rest are
-    left out (a relative error below 1e-14 of the modal force).
+    ~25 stations either side carry coefficients above 1e-15 of the largest (~15 above 1e-9),
+    and the rest are left out: the geometric tails leave out at most ``2 rtol / (1 - 0.268)
+    = 2.7 rtol`` of an axle's load.
 
     Returns
     -------
@@ -59,13 +60,17 @@ def _spread_loads(xf, ax, P, X, C, npts, col0, rx, out_s, out_r, lo, hi):
     nres = rx.shape[0]
     w = np.zeros(4)
     cs = np.zeros(3)
+    # each axle's segment of the last row: the next is found without a search (a row moves
+    # the train by a fraction of a station spacing), the search was most of the cost
+    hint = np.full((ax.shape[0], n_l + 1), -1, dtype=np.int64)
     for m in range(nb):
         out_s[m, :] = 0.0
         out_r[m, :] = 0.0
         for k in range(ax.shape[0]):
             x = xf[m] + ax[k]
             for line in range(n_l):
-                i = segment(X[line], npts[line], x, -1)
+                i = segment(X[line], npts[line], x, hint[k, line])
+                hint[k, line] = i
                 if i < 0:
                     continue
                 s = x - X[line, i]
@@ -74,8 +79,10 @@ def _spread_loads(xf, ax, P, X, C, npts, col0, rx, out_s, out_r, lo, hi):
                     out_s[m, o + j] += P[k] * (C[line, i, 0, j] + s * (C[line, i, 1, j]
                                                + s * (C[line, i, 2, j] + s * C[line, i, 3, j])))
             if nres:
-                j0 = stencil(rx, nres, x, w, cs)
-                if j0 >= 0:
+                ir = segment(rx, nres, x, hint[k, n_l])
+                hint[k, n_l] = ir
+                if ir >= 0:
+                    j0 = stencil_in(rx, nres, x, ir, w, cs)
                     for p in range(4):
                         out_r[m, j0 + p] += P[k] * w[p]
 
@@ -203,7 +210,9 @@ def _build_station_space(bridge, w, rail_weights, static_correction, dtype):
         phi_cols = np.tensordot(w, bridge.rail_phi, axes=(0, 0))
     else:
         phi_cols = np.concatenate([bridge.rail_phi[r] for r in range(nr) if w[r] > 0])
-    lo, hi = cardinal_band(Ccard)
+    # the band's tails within 2.7 rtol of a load: below the rounding of the GEMMs' dtype
+    # (float32: rtol 1.9e-9, ~15 stations either side instead of ~25), 1e-15 in float64
+    lo, hi = cardinal_band(Ccard, rtol=max(1e-15, float(np.finfo(dtype).eps) / 64))
     res = bridge.residual_line(rail_weights) if static_correction else None
     phi_st = bridge.rail_phi.reshape(nr * npt, nm)
     # station-space static flexibility of the kept modes, and the residual's

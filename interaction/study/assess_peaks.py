@@ -9,6 +9,9 @@ the one that carries the response at the governing station (:func:`modes_behind`
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..resonance.passage import modal_passage
@@ -231,11 +234,27 @@ def modes_behind(bridge, train, peaks, series):
         ax = train.wheel_positions()
         loads = np.ones(ax.size)     # the axle pattern decides the mode, not the load's size
         obs = bridge.obs_phi[0] if bridge.obs_phi.shape[0] else None
-    for p in peaks:
+
+        def duhamel(p):
+            """The mode with the largest resonant envelope at the peak's speed: one speed per
+            call (the grid of modal_passage is set by its slowest speed, so a peak's mode does
+            not depend on the other peaks)."""
+            mp = modal_passage(bridge.freq_hz, bridge.damping_ratio, x, shapes, ax, loads,
+                               np.array([p["speed_kmh"] / 3.6]), obs_phi=obs,
+                               steps_per_period=12)
+            acc = p["output"] == "deck_acc"
+            resp = mp.acc_amp[0] if acc else mp.q_amp[0] * (1.0 if obs is None else np.abs(obs))
+            k = int(np.argmax(resp))
+            return int(mp.modes[k]), float(mp.freq_hz[k])
+
+        # the peaks on threads: the compiled kernels release the GIL
+        with ThreadPoolExecutor(max_workers=min(len(peaks), os.cpu_count() or 1)) as ex:
+            found = list(ex.map(duhamel, peaks))
+    for ip, p in enumerate(peaks):
         iv = int(np.argmin(np.abs(series["speeds"] * 3.6 - p["speed_kmh"])))
         v = p["speed_kmh"] / 3.6
-        acc = p["output"] == "deck_acc"
         if axles:
+            acc = p["output"] == "deck_acc"
             # the governing station of the peak's output at that speed
             a = series["acc_max"][iv] if acc else np.maximum(np.abs(series["disp_min"][iv]),
                                                              np.abs(series["disp_max"][iv]))
@@ -244,11 +263,6 @@ def modes_behind(bridge, train, peaks, series):
             m = int(np.argmax(resp))
             f = float(bridge.freq_hz[m])
         else:
-            # one speed per call: the grid of modal_passage is set by its slowest speed
-            mp = modal_passage(bridge.freq_hz, bridge.damping_ratio, x, shapes, ax, loads,
-                               np.array([v]), obs_phi=obs, steps_per_period=12)
-            resp = mp.acc_amp[0] if acc else mp.q_amp[0] * (1.0 if obs is None else np.abs(obs))
-            k = int(np.argmax(resp))
-            m, f = int(mp.modes[k]), float(mp.freq_hz[k])
+            m, f = found[ip]
         i = max(1, int(round(f * d / v)))
         p.update(mode=m + 1, freq_hz=f, i=i, D_m=d, rule_speed_kmh=f * d / i * 3.6)

@@ -241,6 +241,7 @@ def bridge_hash(bridge) -> str:
     return fingerprint({**bridge.as_dict(), "flex_x": getattr(bridge, "flex_x", None)})
 
 
+@functools.cache       # the installed distribution's metadata: read once per process
 def package_version() -> str:
     """The installed package version (``"unknown"`` when running from a bare checkout).
 

@@ -177,7 +177,7 @@ def test_two_worker_processes_kept_across_the_rounds_give_the_same_assessment(as
 def test_lift_off_marks_the_result_invalid(tmp_path):
     """The paper's train at 144 km/h on a 25 m beam of 3 t/m at 1.6 Hz (resonance 25 m x 1.6 Hz
     = 144 km/h) through simulate: the wheels lift off (smallest contact force 0), and every
-    check and row of that passage says valid = false."""
+    check, row and resonance of that passage says valid = false."""
     m, f1, span = 3000.0, 1.6, 25.0
     ei = (2 * np.pi * f1) ** 2 / (np.pi / span) ** 4 * m
     b = ModalBridge.simply_supported(L=span, EI=ei, mass_per_m=m, n_modes=3, damping=0.01,
@@ -193,6 +193,13 @@ def test_lift_off_marks_the_result_invalid(tmp_path):
     assert c["unloading"]["value"] == pytest.approx(1.0) and c["unloading"]["passed"] is False
     rows = list(csv.reader((tmp_path / "maxima.csv").open()))
     assert [r[-1] for r in rows[1:]] == ["false"]
+    # the mode behind each peak, by the car train's Duhamel passages (run on threads): the
+    # first, at its rule speed f1 D / 1 = 1.6 Hz x 25 m
+    pk = doc["resonances"]["paper"]
+    assert {p["output"] for p in pk} == {"deck_acc", "deflection"}
+    for p in pk:
+        assert (p["mode"], p["i"], p["valid"]) == (1, 1, False)
+        assert p["rule_speed_kmh"] == pytest.approx(144.0)
 
 
 def test_bad_keys_and_values_name_the_key(tmp_path, capsys):
