@@ -326,12 +326,13 @@ def _second_pass(dq, qdd, Ys, keep_d, keep_a, PhiT, tws, nbs, dtype, refine):
     uscale = scale if twist and W10 is None else 0.0
     U0 = np.zeros((nbs, npt), dtype=dtype)
     for rows, keep, quantity in ((dq, keep_d, "disp"), (qdd, keep_a, "acc")):
-        Phk = np.ascontiguousarray(PhiT[keep])
+        every = keep.size == rows.shape[1]        # every mode kept: no copy of the columns
+        Phk = PhiT[:rows.shape[1]] if every else np.ascontiguousarray(PhiT[keep])
         buf = np.empty((nbs, n_st), dtype=dtype)
         for k0 in range(0, rows.shape[0], nbs):
             rs = slice(k0, min(k0 + nbs, rows.shape[0]))
             Xb = buf[:rs.stop - k0]
-            np.matmul(rows[rs][:, keep], Phk, out=Xb)
+            np.matmul(rows[rs] if every else rows[rs][:, keep], Phk, out=Xb)
             if quantity == "acc":
                 _fold(Xb, k0, env[4:5], tenv[4:5], prev[:, 2], False, True, refine)
                 continue

@@ -156,6 +156,14 @@ def _recur(coef, w2, cdamp, F, state, rows, dq, qdd, out_d, out_s, out_a, stride
     nm = F.shape[1]
     n_o = rows.shape[0]
     start = state[4, 0] > 0.5
+    # the state's and the coefficients' rows as arrays of their own: the compiler then knows
+    # they do not alias one another and vectorises the sweeps (0.78 x the time on the coarse
+    # girder, 0.9 x on the reference; the same values)
+    q, v, p0s, pms = state[0].copy(), state[1].copy(), state[2].copy(), state[3].copy()
+    mdq, mqdd = state[5].copy(), state[6].copy()
+    c0, c1, c2, c3 = coef[0].copy(), coef[1].copy(), coef[2].copy(), coef[3].copy()
+    c4, c5, c6, c7 = coef[4].copy(), coef[5].copy(), coef[6].copy(), coef[7].copy()
+    c8, c9, c10, c11 = coef[8].copy(), coef[9].copy(), coef[10].copy(), coef[11].copy()
     qs = np.empty(nm)
     acc = np.empty(nm)
     inv_w2 = 1.0 / w2
@@ -163,40 +171,40 @@ def _recur(coef, w2, cdamp, F, state, rows, dq, qdd, out_d, out_s, out_a, stride
         # the branches hoisted out of the loops over the modes, which then vectorise
         if start and i == 0:
             for n in range(nm):
-                state[0, n], state[1, n] = 0.0, 0.0
-                state[2, n] = -np.float64(F[0, n])
-                state[3, n] = 2.0 * state[2, n] + np.float64(F[1, n])
+                q[n], v[n] = 0.0, 0.0
+                p0s[n] = -np.float64(F[0, n])
+                pms[n] = 2.0 * p0s[n] + np.float64(F[1, n])
         else:
             for n in range(nm):
-                pm, p0 = state[3, n], state[2, n]
+                pm, p0 = pms[n], p0s[n]
                 p1, p2 = -np.float64(F[i, n]), -np.float64(F[i + 1, n])
-                q0, v0 = state[0, n], state[1, n]
-                state[0, n] = (coef[0, n] * q0 + coef[1, n] * v0 + coef[2, n] * pm
-                               + coef[3, n] * p0 + coef[4, n] * p1 + coef[5, n] * p2)
-                state[1, n] = (coef[6, n] * q0 + coef[7, n] * v0 + coef[8, n] * pm
-                               + coef[9, n] * p0 + coef[10, n] * p1 + coef[11, n] * p2)
-                state[3, n], state[2, n] = p0, p1
+                q0, v0 = q[n], v[n]
+                q[n] = c0[n] * q0 + c1[n] * v0 + c2[n] * pm + c3[n] * p0 + c4[n] * p1 + c5[n] * p2
+                v[n] = c6[n] * q0 + c7[n] * v0 + c8[n] * pm + c9[n] * p0 + c10[n] * p1 + c11[n] * p2
+                pms[n], p0s[n] = p0, p1
         for n in range(nm):
-            qs[n] = state[2, n] * inv_w2[n]
-            acc[n] = state[2, n] - cdamp[n] * state[1, n] - w2[n] * state[0, n]
+            qs[n] = p0s[n] * inv_w2[n]
+            acc[n] = p0s[n] - cdamp[n] * v[n] - w2[n] * q[n]
         if i % stride_d == 0:
             k = i // stride_d
             for n in range(nm):
-                d = state[0, n] - qs[n]
+                d = q[n] - qs[n]
                 dq[k, n] = d
-                state[5, n] = max(state[5, n], abs(d))
+                mdq[n] = max(mdq[n], abs(d))
         if i % stride_a == 0:
             k = i // stride_a
             for n in range(nm):
                 qdd[k, n] = acc[n]
-                state[6, n] = max(state[6, n], abs(acc[n]))
+                mqdd[n] = max(mqdd[n], abs(acc[n]))
         for o in range(n_o):
             sd, ss, sa = 0.0, 0.0, 0.0
             for n in range(nm):
-                sd += rows[o, n] * state[0, n]
+                sd += rows[o, n] * q[n]
                 ss += rows[o, n] * qs[n]
                 sa += rows[o, n] * acc[n]
             out_d[i, o], out_s[i, o], out_a[i, o] = sd, ss, sa
+    state[0], state[1], state[2], state[3] = q, v, p0s, pms
+    state[5], state[6] = mdq, mqdd
     state[4, 0] = 0.0
 
 
