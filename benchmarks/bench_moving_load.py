@@ -11,11 +11,11 @@ and wall times):
    of the content limit, station envelopes every 2nd step, every mode in every GEMM
    (``force="linear", mode_tol=0``);
 2. ``moving_load_passage`` at its defaults (the cubic force at 10 steps per period, every step
-   sampled and refined, the modes each station output can leave out within 10 eps left out,
-   float32 GEMMs, one BLAS thread): every rail station of both rails (deflection, crawl,
-   acceleration, twist), the stresses and observation outputs;
+   sampled and refined, every mode, float32 GEMMs, one BLAS thread): every rail station of
+   both rails (deflection, crawl, acceleration, twist), the stresses and observation outputs;
 3. the defaults in float64: the float32 rounding of the envelopes is the difference;
-4. the defaults keeping every mode (``mode_tol=0``): what the mode drop gives;
+4. the defaults leaving out the modes each station output can leave out within 10 eps of
+   float32 (``mode_tol=1.2e-6``): what the mode drop gives at round-off level;
 5. the deflection, crawl and twist sampled every 2nd step (``disp_stride=2``);
 6. the defaults with the process's BLAS threads (``blas_threads=None``: one per core): one
    passage alone on the machine, its wall time;
@@ -91,12 +91,13 @@ def main():
     load0 = os.getloadavg()[0]
 
     LINEAR, DEF = "linear path (20 steps/period, stride 2, every mode)", "default"
+    TOL = 10 * float(np.finfo(np.float32).eps)
+    DROP = f"default, modes left out within 10 eps (mode_tol {TOL:.1e})"
     cases = {
         LINEAR: lambda: moving_load_passage(bridge, train, v, force="linear", mode_tol=0.0),
         DEF: lambda: moving_load_passage(bridge, train, v),
         "default, float64": lambda: moving_load_passage(bridge, train, v, dtype=np.float64),
-        "default, every mode (mode_tol 0)": lambda: moving_load_passage(bridge, train, v,
-                                                                         mode_tol=0.0),
+        DROP: lambda: moving_load_passage(bridge, train, v, mode_tol=TOL),
         "default, disp_stride 2": lambda: moving_load_passage(bridge, train, v, disp_stride=2),
         "default, every core's BLAS thread (blas_threads=None)": lambda: moving_load_passage(
             bridge, train, v, blas_threads=None),
@@ -155,7 +156,8 @@ def main():
     print(f"observation output {name}: max |disp| {np.abs(env0.obs_disp).max():.5e} m "
           f"(simulate {np.abs(res.obs[name].disp[n0:]).max():.5e}), max |acc| "
           f"{np.abs(env0.obs_acc).max():.4f} m/s2 (simulate {np.abs(res.obs[name].acc[n0:]).max():.4f})")
-    print(f"modes left out (default): the bounds over each output's scale {env0.meta['mode_bounds']}")
+    print(f"modes left out ({DROP}): the bounds over each output's scale "
+          f"{out[DROP].meta['mode_bounds']}")
     for k, g in env0.deck_maxima().items():
         print(f"  {k}: {g.value:.5g} at rail {g.rail}, station {g.station}, x = {g.x:.2f} m, "
               f"t = {g.t:.3f} s ({g.name})")

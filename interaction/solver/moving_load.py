@@ -33,9 +33,9 @@ Two passes. The first steps the recursion over the whole passage in blocks of ``
 and keeps the modes' increments and accelerations at the sampled steps; the second forms the
 station envelopes from them, a GEMM (steps x modes x stations) per block, each station's
 maximum refined between its samples by a parabola (:mod:`interaction.solver.moving_load_peaks`).
-Between the passes every station output leaves out the modes whose summed contribution is
+Between the passes a station output may leave out the modes whose summed contribution is
 within ``mode_tol`` of its own scale (:func:`interaction.solver.moving_load_stations.kept_modes`,
-bounded by the modes' peaks over the passage). The GEMMs are in ``dtype`` (float32 by default:
+bounded by the modes' peaks over the passage; by default every mode is kept). The GEMMs are in ``dtype`` (float32 by default:
 the modal force, the deflection and acceleration envelopes; the recursion, the observation and
 stress outputs stay float64).
 """
@@ -80,7 +80,7 @@ def moving_load_passage(bridge: ModalBridge, train: Train, speed: float, *, dt=N
                         t_after=None, rail_weights=None, static_correction=True,
                         cutoff_hz=None, gauge=1.435, rail_spacing=None, twist_base=3.0,
                         dtype=np.float32, block=512, refine=True, stride=None, disp_stride=1,
-                        force="cubic", mode_tol=None, blas_threads=1) -> Envelopes:
+                        force="cubic", mode_tol=0.0, blas_threads=1) -> Envelopes:
     """One passage of constant axle loads by the exact linear modal recursion, whole-deck envelopes.
 
     See the module docstring for the equations. t = 0: the leading axle at the bridge entrance
@@ -143,8 +143,11 @@ def moving_load_passage(bridge: ModalBridge, train: Train, speed: float, *, dt=N
         acceleration) leaves out the modes whose summed bound ``max_t |x_n| max_j |Phi_jn|``
         is at most ``mode_tol`` of the output's own scale: the largest crawling deflection
         (and crawling twist) at the stations, the largest single mode's acceleration peak. An
-        envelope then moves by at most that. Default ``10 eps`` of ``dtype`` (1.2e-6 in
-        float32), below the GEMM's own rounding; 0 keeps every mode.
+        envelope then moves by at most that. Default 0: every mode kept, no bound formed. At
+        round-off level (``10 eps`` of float32, 1.2e-6) the reference girder's passage leaves
+        out 125 of 2,498 modes of the deflection and 59 of the acceleration, and the gathers
+        of the kept columns and the bounds' sweeps cost more than the 4 % of GEMM saved
+        (``benchmarks/bench_moving_load.py``); at 1e-4 the deflection leaves out 1,206.
     blas_threads : int or None
         BLAS threads for the GEMMs while the passage runs (threadpoolctl); None: as the
         process has them. 1 by default: on the 2-core machine shared with other jobs two
@@ -231,7 +234,7 @@ def _checked(bridge, train, speed, dt, t_after, cutoff_hz, gauge, rail_spacing, 
     block = int(block)
     if block < 1:
         raise SimulationInputError(f"block: expected an integer >= 1, got {block!r}")
-    mode_tol = 10 * float(np.finfo(dtype).eps) if mode_tol is None else float(mode_tol)
+    mode_tol = 0.0 if mode_tol is None else float(mode_tol)
     if not (np.isfinite(mode_tol) and 0 <= mode_tol < 1):
         raise SimulationInputError(f"mode_tol: expected a relative bound in [0, 1), got {mode_tol!r}")
     return speed, fc, dt, t_after, rail_spacing, stride, disp_stride, block, mode_tol

@@ -301,7 +301,12 @@ def _mode_sets(peaks, n_acc, Ys, sp, tws, mode_tol):
     """The modes the deflection (with the twist) and the acceleration keep
     (:func:`interaction.solver.moving_load_stations.kept_modes`), and the bounds left out
     relative to each output's scale, and the scales (m; m at the gauge; m/s2). ``sp``: the
-    station space (:func:`_station_space`), ``tws``: the twist (:func:`_twist_setup`)."""
+    station space (:func:`_station_space`), ``tws``: the twist (:func:`_twist_setup`).
+    ``mode_tol`` 0: every mode, the bounds 0 and the scales not formed (NaN)."""
+    if mode_tol == 0:        # every mode kept: no bound to form, no scale to find
+        nan = float("nan")
+        return (np.arange(peaks.shape[1]), np.arange(n_acc),
+                dict(disp=0.0, twist=0.0, acc=0.0), dict(disp=nan, twist=nan, acc=nan))
     pd, pa = peaks[0], peaks[1, :n_acc]
     phi_st, colmax = sp["phi_st"], sp["phi_max"]
     T, Tphi, Tphi_max = tws[6], tws[7], tws[8]
