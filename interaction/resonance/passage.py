@@ -273,6 +273,7 @@ def modal_passage(freq_hz, damping_ratio, track_x, track_phi, axle_x, axle_loads
     F = np.zeros((n, sel.size))
     Fs = np.zeros((n, sel.size))  # dF / d(x_front)
     _axle_forces(s, ax, P, g0, g1, dx, float(x[-1] - x[0]), F, Fs)
+    del g0, g1, spline                       # the largest arrays: freed before the envelopes
     q_amp = np.empty((v.size, sel.size))
     q_free = np.empty_like(q_amp)
     def one(iv):
@@ -283,8 +284,10 @@ def modal_passage(freq_hz, damping_ratio, track_x, track_phi, axle_x, axle_loads
         if idx[-1] != n - 1:
             idx = np.append(idx, n - 1)
         t = s[idx] / vel
-        q_amp[iv], q_free[iv] = _envelopes(t, np.ascontiguousarray(F[idx]),
-                                           np.ascontiguousarray(Fs[idx]), vel, zeta * w, wd, lam)
+        # every point (the slowest speed): the arrays themselves, not copies
+        Fi, Fsi = (F, Fs) if idx.size == n else (np.ascontiguousarray(F[idx]),
+                                                  np.ascontiguousarray(Fs[idx]))
+        q_amp[iv], q_free[iv] = _envelopes(t, Fi, Fsi, vel, zeta * w, wd, lam)
 
     # the speeds are independent and the compiled kernel releases the GIL: one thread per core
     with ThreadPoolExecutor(max_workers=min(v.size, os.cpu_count() or 1)) as ex:

@@ -247,8 +247,9 @@ def modes_behind(bridge, train, peaks, series):
             k = int(np.argmax(resp))
             return int(mp.modes[k]), float(mp.freq_hz[k])
 
-        # the peaks on threads: the compiled kernels release the GIL
-        with ThreadPoolExecutor(max_workers=min(len(peaks), os.cpu_count() or 1)) as ex:
+        # the peaks on two threads: the compiled kernels release the GIL, the rest holds it
+        # (1.47 x on two cores), and each passage holds ~0.9 GB on the reference girder
+        with ThreadPoolExecutor(max_workers=min(len(peaks), os.cpu_count() or 1, 2)) as ex:
             found = list(ex.map(duhamel, peaks))
     for ip, p in enumerate(peaks):
         iv = int(np.argmin(np.abs(series["speeds"] * 3.6 - p["speed_kmh"])))
