@@ -273,7 +273,7 @@ def modal_passage(freq_hz, damping_ratio, track_x, track_phi, axle_x, axle_loads
     F = np.zeros((n, sel.size))
     Fs = np.zeros((n, sel.size))  # dF / d(x_front)
     _axle_forces(s, ax, P, g0, g1, dx, float(x[-1] - x[0]), F, Fs)
-    del g0, g1, spline                       # the largest arrays: freed before the envelopes
+    del g0, g1, spline                       # the shape grids and the spline: not needed now
     q_amp = np.empty((v.size, sel.size))
     q_free = np.empty_like(q_amp)
     def one(iv):

@@ -33,8 +33,9 @@ def cardinal_band(C, rtol=1e-15):
     The cardinal functions of a cubic spline decay by ``2 - sqrt(3)`` = 0.268 per station away
     from their own (de Boor, *A Practical Guide to Splines*, ch. V): on a segment only the
     ~25 stations either side carry coefficients above 1e-15 of the largest (~15 above 1e-9),
-    and the rest are left out: the geometric tails leave out at most ``2 rtol / (1 - 0.268)
-    = 2.7 rtol`` of an axle's load.
+    and the rest are left out: the geometric tails leave out about ``2 rtol / (1 - 0.268)
+    = 2.7 rtol`` of an axle's load (the cut is on the segment's polynomial coefficients,
+    each below ``rtol`` of the largest, not on the function's values).
 
     Returns
     -------
@@ -304,9 +305,9 @@ def _mode_sets(peaks, n_acc, Ys, sp, tws, mode_tol):
     station space (:func:`_station_space`), ``tws``: the twist (:func:`_twist_setup`).
     ``mode_tol`` 0: every mode, the bounds 0 and the scales not formed (NaN)."""
     if mode_tol == 0:        # every mode kept: no bound to form, no scale to find
-        nan = float("nan")
-        return (np.arange(peaks.shape[1]), np.arange(n_acc),
-                dict(disp=0.0, twist=0.0, acc=0.0), dict(disp=nan, twist=nan, acc=nan))
+        outs = ("disp", "twist", "acc") if tws[6].shape[0] else ("disp", "acc")
+        return (np.arange(peaks.shape[1]), np.arange(n_acc), dict.fromkeys(outs, 0.0),
+                dict.fromkeys(outs, float("nan")))
     pd, pa = peaks[0], peaks[1, :n_acc]
     phi_st, colmax = sp["phi_st"], sp["phi_max"]
     T, Tphi, Tphi_max = tws[6], tws[7], tws[8]

@@ -223,7 +223,7 @@ def run_assessment(bridge, cfg: AssessConfig, out_dir, quiet=False, modes_label=
         rr = {s: results[(n, s)] for s in v}
         series[n] = (axle_series(rr, v, cfg.stress_limit_pa) if settings[n]["kind"] == "axles"
                      else car_series(rr, v, statics[n], cfg.stress_limit_pa))
-        modes_behind(bridge, trains[n], peaks[n], series[n])
+        modes_behind(bridge, trains[n], peaks[n], series[n], cfg.workers)
         for p in peaks[n]:
             iv = int(np.argmin(np.abs(series[n]["speeds"] * 3.6 - p["speed_kmh"])))
             p["valid"] = bool(series[n]["valid"][iv])

@@ -211,7 +211,7 @@ def refine_speeds(run, names, grid_kmh, step_kmh, tol_kmh, lo_kmh, hi_kmh):
     return peaks
 
 
-def modes_behind(bridge, train, peaks, series):
+def modes_behind(bridge, train, peaks, series, workers=1):
     """The mode with the largest modal response at each peak, and its order i of v = f D / i,
     written into each peak's dict (``mode``, 1-based; ``freq_hz``, ``i``, ``D_m``,
     ``rule_speed_kmh``).
@@ -222,7 +222,7 @@ def modes_behind(bridge, train, peaks, series):
     :func:`interaction.solver.moving_load_passage`): the mode that carries the computed response
     there. A car train: each mode's resonant envelope at the observation output by Duhamel's
     integral (:func:`interaction.resonance.passage.modal_passage`; its interaction passage
-    keeps no modal history).
+    keeps no modal history), the peaks on ``min(workers, 2)`` threads.
     """
     if not peaks:
         return
@@ -247,9 +247,11 @@ def modes_behind(bridge, train, peaks, series):
             k = int(np.argmax(resp))
             return int(mp.modes[k]), float(mp.freq_hz[k])
 
-        # the peaks on two threads: the compiled kernels release the GIL, the rest holds it
-        # (1.47 x on two cores), and each passage holds ~0.9 GB on the reference girder
-        with ThreadPoolExecutor(max_workers=min(len(peaks), os.cpu_count() or 1, 2)) as ex:
+        # the peaks on up to two threads, as many as the assessment's workers: the compiled
+        # kernels release the GIL, the rest holds it (1.47 x on two cores), and each passage
+        # holds ~0.9 GB on the reference girder
+        n_thr = max(1, min(len(peaks), int(workers), os.cpu_count() or 1, 2))
+        with ThreadPoolExecutor(max_workers=n_thr) as ex:
             found = list(ex.map(duhamel, peaks))
     for ip, p in enumerate(peaks):
         iv = int(np.argmin(np.abs(series["speeds"] * 3.6 - p["speed_kmh"])))

@@ -451,7 +451,7 @@ def test_defaults_against_the_linear_path_on_the_coarse_girder(coarse):
     every 2nd step sampled, every mode): HSLM-A1 at 300 km/h on the coarse girder's modes to
     8 Hz (12.6 ms and 6.3 ms steps). Tolerances twice the measured changes (per-station
     envelopes over their largest value: deflection 1.3e-3, acceleration 7.0e-3, twist
-    1.6e-3, stresses 1.0e-3, crawl 1.9e-7; whole-deck maxima: acceleration 2.8e-3, deflection
+    1.6e-3, stresses 1.0e-3, crawl 1.9e-7 (float32 rounding: 2.6 x); whole-deck maxima: acceleration 2.8e-3, deflection
     1.2e-4, twist 1.6e-3); against the cubic force at an eighth of the step the defaults
     err no more than the linear path on the deflection and acceleration (measured 1.9e-3 /
     4.4e-3 against 2.7e-3 / 4.7e-3)."""
@@ -463,7 +463,7 @@ def test_defaults_against_the_linear_path_on_the_coarse_girder(coarse):
     d, d0 = new.deck_maxima(), old.deck_maxima()
     deck = {k: abs(d[k].value / d0[k].value - 1) for k in ("deck_acc_max", "deflection_max",
                                                             "twist_max_mm_per_3m")}
-    tol = dict(disp_min=2.6e-3, disp_max=2.6e-3, stat_min=1e-6, acc_max=1.4e-2, twist_max=3.2e-3,
+    tol = dict(disp_min=2.6e-3, disp_max=2.6e-3, stat_min=5e-7, acc_max=1.4e-2, twist_max=3.2e-3,
                stress_max=2.1e-3, stress_min=2.1e-3)
     assert all(st[f] < tol[f] for f in st), st
     dtol = dict(deck_acc_max=5.5e-3, deflection_max=2.4e-4, twist_max_mm_per_3m=3.2e-3)
