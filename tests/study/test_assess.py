@@ -151,7 +151,11 @@ def test_two_worker_processes_kept_across_the_rounds_give_the_same_assessment(as
                                                                                   tmp_path):
     """The fixture's assessment on one process and on two worker processes (one pool for the
     grid and every refinement round), each into a folder of its own: the same passages
-    (speeds), checks and resonances."""
+    (speeds), checks and resonances. The twist is compared at its noise floor only: the
+    fixture's loads are shared equally by the rails, so its torsional mode is not excited and
+    the computed twist is the float32 rounding of the two rails' deflections (~2e-5 mm per
+    3 m, against 20 mm of deflection), whose last bits and so its largest place may differ
+    between processes (seen once in a full-suite run: 1.45e-5 against 1.42e-5)."""
     modes, _ = assessed
     out1, out2 = tmp_path / "one", tmp_path / "two"
     args = [a if a != "1" else "2" for a in ARGS]
@@ -160,7 +164,11 @@ def test_two_worker_processes_kept_across_the_rounds_give_the_same_assessment(as
     assert cli.main(["-q", "assess", "--modes", str(modes), *args, "-o", str(out2)]) == 0
     d1, d2 = (json.loads((o / "assessment.json").read_text()) for o in (out1, out2))
     assert d1["provenance"]["passages"] == d2["provenance"]["passages"] > 2 * 5
+    noise = 1e-4                    # mm per 3 m: 5 x the largest rounding twist seen here
     for a, b in zip(d1["checks"], d2["checks"]):
+        if a["name"] == "deck_twist":
+            assert a["value"] < noise and b["value"] < noise and a["passed"] and b["passed"]
+            continue
         assert (a["name"], a["train"], a["speed_kmh"], a["passed"]) == (b["name"], b["train"],
                                                                       b["speed_kmh"], b["passed"])
         if a["value"] is not None:
@@ -170,8 +178,12 @@ def test_two_worker_processes_kept_across_the_rounds_give_the_same_assessment(as
             p["speed_kmh"] for p in d2["resonances"][t]]
     r1, r2 = (list(csv.reader((o / "maxima.csv").open())) for o in (out1, out2))
     assert [r[:2] for r in r1] == [r[:2] for r in r2]
-    np.testing.assert_allclose(np.array([r[2:6] for r in r1[1:]], float),
-                               np.array([r[2:6] for r in r2[1:]], float), rtol=1e-12)
+    m1, m2 = (np.array([r[2:6] for r in rr[1:]], float) for rr in (r1, r2))
+    tw = MAXIMA_COLUMNS.index("twist_max_mm_per_3m") - 2
+    assert MAXIMA_COLUMNS[2:6][tw] == "twist_max_mm_per_3m"
+    assert m1[:, tw].max() < noise and m2[:, tw].max() < noise
+    others = [k for k in range(4) if k != tw]
+    np.testing.assert_allclose(m1[:, others], m2[:, others], rtol=1e-12)
 
 
 def test_lift_off_marks_the_result_invalid(tmp_path):
