@@ -35,9 +35,9 @@ station envelopes from them, a GEMM (steps x modes x stations) per block, each s
 maximum refined between its samples by a parabola (:mod:`interaction.solver.moving_load_peaks`).
 Between the passes a station output may leave out the modes whose summed contribution is
 within ``mode_tol`` of its own scale (:func:`interaction.solver.moving_load_stations.kept_modes`,
-bounded by the modes' peaks over the passage; by default every mode is kept). The GEMMs are in ``dtype`` (float32 by default:
-the modal force, the deflection and acceleration envelopes; the recursion, the observation and
-stress outputs stay float64).
+bounded by the modes' peaks over the passage; by default every mode is kept). The GEMMs are
+in ``dtype`` (float32 by default: the modal force, the deflection and acceleration envelopes;
+the recursion, the observation and stress outputs stay float64).
 """
 
 from __future__ import annotations

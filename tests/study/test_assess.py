@@ -205,8 +205,8 @@ def test_lift_off_marks_the_result_invalid(tmp_path):
     assert c["unloading"]["value"] == pytest.approx(1.0) and c["unloading"]["passed"] is False
     rows = list(csv.reader((tmp_path / "maxima.csv").open()))
     assert [r[-1] for r in rows[1:]] == ["false"]
-    # the mode behind each peak, by the car train's Duhamel passages (run on threads): the
-    # first, at its rule speed f1 D / 1 = 1.6 Hz x 25 m
+    # the mode behind each peak, by the car train's Duhamel passages (through the thread pool,
+    # one thread at workers = 1): the first, at its rule speed f1 D / 1 = 1.6 Hz x 25 m
     pk = doc["resonances"]["paper"]
     assert {p["output"] for p in pk} == {"deck_acc", "deflection"}
     for p in pk:
