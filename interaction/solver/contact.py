@@ -35,18 +35,34 @@ def hertz_coefficient(radius: float) -> float:
 
 @njit(cache=True)
 def hertz_force(delta, G, n_c):
-    """Contact force (N) for compression ``delta`` (m); exactly 0 when delta <= 0."""
+    """Contact force (N) for compression ``delta`` (m); exactly 0 when delta <= 0.
+
+    ``x**1.5`` as ``x * sqrt(x)``: a square root costs a fraction of a power, and the contact
+    iteration evaluates it for every wheel in every iteration.
+
+    Examples
+    --------
+    >>> hertz_force(4e-4, 1e-4, 2.0), hertz_force(-1e-6, 1e-4, 2.0)
+    (16.0, 0.0)
+    """
     if delta <= 0.0:
         return 0.0
-    return n_c * (delta / G) ** 1.5
+    x = delta / G
+    return n_c * x * np.sqrt(x)
 
 
 @njit(cache=True)
 def hertz_tangent(delta, G, n_c):
-    """dP/d(delta), N/m; 0 when delta <= 0."""
+    """dP/d(delta) = 1.5 n_c sqrt(delta/G) / G, N/m; 0 when delta <= 0.
+
+    Examples
+    --------
+    >>> hertz_tangent(4e-4, 1e-4, 2.0)
+    60000.0
+    """
     if delta <= 0.0:
         return 0.0
-    return 1.5 * n_c * np.sqrt(delta) / G**1.5
+    return 1.5 * n_c * np.sqrt(delta / G) / G
 
 
 def static_compression(P, G, n_c):

@@ -45,11 +45,15 @@ rounding.
 
 The residual enters the contact only when it is coupled (``static_correction="coupled"`` of
 :func:`interaction.solver.simulate`; by default it corrects the outputs alone, ``res_G`` empty).
-Without it the Newton Jacobian ``I + diag(H') (A + diag(W_kk))`` (A: the vehicles'
-exact wheel compliance blocks, W_kk: the modal point compliance under each wheel) is
-block-diagonal and solved vehicle by vehicle; the modal cross-compliance between wheels,
-divided by ~4/dt^2, is left to the iteration (contraction rate ~4e-3 with the paper's train
-on the coarse girder).  Coupled, the wheels couple through ``G``, which is not local
+Without it the Newton Jacobian ``I + diag(H') (A + W_v)`` (A: the vehicles' exact wheel
+compliance blocks; W_v: the modal point compliance under each wheel and the modal compliance
+between consecutive wheels of a vehicle, a bogie's two axles) is block-diagonal and solved
+vehicle by vehicle; the rest of the modal cross-compliance between wheels, divided by
+~4/dt^2, is left to the iteration.  With the paper's train on the coarse girder its
+contraction rate is ~3e-3, and 6e-3 with the point compliances alone: the axles of a bogie,
+2.5 m apart, are the most strongly coupled wheels (a correlation of their mode shapes of
+~0.75); their compliance takes the iteration from 2.74 to 2.01 iterations a step, for one
+sum over the modes per pair of axles.  Coupled, the wheels couple through ``G``, which is not local
 (on the coarse girder a row of it is still 25 % of its diagonal 40 m away) and as stiff as the
 contact (``H' G_kk ~ 1``): a vehicle-by-vehicle iteration would not converge (measured
 spectral radius 0.75-1.01).  Each iteration is then one dense Newton step over all contact
@@ -159,7 +163,7 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
     # the work arrays, bound once (see integrator_state)
     n_lines = line_x.shape[0]
     table = cross.shape[0] > 0
-    on, slot, kon, wseg, wsx, sseg, ssx, tseg, tsx, phi, row, wm, pon, Wt, Gd, pair_seg, \
+    on, slot, kon, wseg, wsx, sseg, ssx, tseg, tsx, phi, row, wm, pon, Wt, Gd, Gn, pair_seg, \
         pair_d0, pair_poly = new_slots(n_w, n_m, n_lines, table)
     rseg, rj0, rw, cst, rl, rpos, Gw, wres = new_residual_wheels(n_w)
     q_it, w, dl, R, Hd, dP, J, rj, cw, Jg, rg, zw, dz = new_contact_scratch(
@@ -209,6 +213,7 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
             seg_s = wsx[k]
             on[k] = locate(xk, line_x, line_npts, seg_i, seg_s)
             Gd[k] = 0.0
+            Gn[k] = 0.0
             slot[k] = -1
             rpos[k] = -1
             wres[k] = 0.0
@@ -237,6 +242,11 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
         # ---- mode shapes under the slots, in one sweep with the rail displacement of q_hat
         # (the table) or with the point compliance and the predictor's modal force
         for ia in range(n_on):
+            ka = kon[ia]
+            # the slot of the wheel ahead on the same vehicle (a vehicle's wheels are numbered
+            # consecutively), whose compliance with this one enters the Newton Jacobian
+            ip = ia - 1 if ia > 0 and kon[ia - 1] == ka - 1 and \
+                wheel_veh[ka - 1] == wheel_veh[ka] else -1
             if n_lines == 1:
                 c = line_c[0, sseg[ia, 0]]
                 sx = ssx[ia, 0]
@@ -249,32 +259,40 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
                     wm[ia] = s
                     continue
                 g = 0.0
-                pk = P[kon[ia]]
+                pk = P[ka]
                 for j in range(n_m):
                     pj = c[0, j] + sx * (c[1, j] + sx * (c[2, j] + sx * c[3, j]))
                     phi[ia, j] = pj
                     g += pj * pj * b[j]
                     fmod[j] += pj * pk
-                Gd[kon[ia]] = g
-                continue
-            for ln in range(n_lines):
-                tseg[ln] = sseg[ia, ln]
-                tsx[ln] = ssx[ia, ln]
-            shape_row(line_c, tseg, tsx, row)
-            g = 0.0
-            pk = P[kon[ia]]
-            for j in range(n_m):
-                pj = row[j]
-                phi[ia, j] = pj
-                g += pj * pj * b[j]
-                fmod[j] += pj * pk
-            Gd[kon[ia]] = g
+                Gd[ka] = g
+            else:
+                for ln in range(n_lines):
+                    tseg[ln] = sseg[ia, ln]
+                    tsx[ln] = ssx[ia, ln]
+                shape_row(line_c, tseg, tsx, row)
+                g = 0.0
+                pk = P[ka]
+                for j in range(n_m):
+                    pj = row[j]
+                    phi[ia, j] = pj
+                    g += pj * pj * b[j]
+                    fmod[j] += pj * pk
+                Gd[ka] = g
+            if ip >= 0:
+                g = 0.0
+                for j in range(n_m):
+                    g += phi[ia, j] * b[j] * phi[ip, j]
+                Gn[ka] = g
         if table:
             if not cross_compliance(cross, kon, sseg, ssx, n_on, speed * t1, Wt, pair_seg, pair_d0,
                                     pair_poly):
                 return 2, n + 1
             for ia in range(n_on):
-                Gd[kon[ia]] = Wt[ia, ia]
+                ka = kon[ia]
+                Gd[ka] = Wt[ia, ia]
+                if ia > 0 and kon[ia - 1] == ka - 1 and wheel_veh[ka - 1] == wheel_veh[ka]:
+                    Gn[ka] = Wt[ia, ia - 1]
         # ---- residual flexibility between the wheels on the residual line, only when the
         # correction is coupled into the contact
         coupled = couple and residual_between_wheels(res_G, wheel_veh, wheel_F, n_rl, rl, rj0,
@@ -348,6 +366,10 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
                             kk = veh_wheels[iv, jj]
                             J[ii, jj] = Hd[k] * veh_Kinv[iv, wheel_dof[k], wheel_dof[kk]]
                         J[ii, ii] += 1.0 + Hd[k] * Gd[k]
+                        if ii > 0:
+                            J[ii, ii - 1] += Hd[k] * Gn[k]
+                        if ii < nwv - 1:
+                            J[ii, ii + 1] += Hd[k] * Gn[veh_wheels[iv, ii + 1]]
                         rj[ii] = -R[k]
                     solve_small(J, rj, nwv)
                     for ii in range(nwv):

@@ -46,6 +46,9 @@ def run_numpy(grid, modal, track, residual, vehicles, wheels, control, out):
     mf = np.flatnonzero(wheel_veh < 0)
     cv, cd = wheel_veh[c], wheel_dof[c]
     same = cv[:, None] == cv[None, :]
+    # consecutive wheels of a vehicle (a bogie's axles): their modal compliance joins the
+    # per-vehicle Newton Jacobian, as in run
+    pair = same & (np.abs(c[:, None] - c[None, :]) == 1)
     A = np.where(same, veh_Kinv[cv[:, None], cd[:, None], cd[None, :]], 0.0)
     # Kinv[:, :, wheel dofs] per contact wheel, to add P to every vehicle DOF
     Kw = veh_Kinv[cv, :, cd]                      # (n_c, nd_max): column of wheel k in its vehicle
@@ -105,7 +108,7 @@ def run_numpy(grid, modal, track, residual, vehicles, wheels, control, out):
             H = ncc * (dpos / Gc) ** 1.5
             Hd = 1.5 * ncc * np.sqrt(dpos) / Gc**1.5
             if not coupled:
-                J = np.eye(c.size) + Hd[:, None] * (A + np.diag(Gd))
+                J = np.eye(c.size) + Hd[:, None] * (A + np.diag(Gd) + np.where(pair, Wc, 0.0))
                 step = np.linalg.solve(J, -(Pc - H))
             else:   # compression form, as in run
                 z = np.where(Pc > 0, (np.maximum(Pc, 0.0) / ncc) ** (2 / 3), 0.0)

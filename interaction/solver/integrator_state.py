@@ -47,6 +47,9 @@ class Slots(NamedTuple):
         Modal cross-compliance between the slots, m/N.
     Gd : ndarray, shape (n_w,)
         Modal point compliance under each wheel, m/N.
+    Gn : ndarray, shape (n_w,)
+        Modal compliance between wheel ``k`` and wheel ``k - 1`` when both are contact wheels
+        of one vehicle on the bridge (a bogie's two axles), 0 otherwise, m/N.
     pair_seg, pair_d0, pair_poly : ndarray
         The cross-compliance polynomials per pair of wheels
         (:func:`interaction.solver.integrator_steps.cross_compliance`; 0 pairs without the table).
@@ -67,6 +70,7 @@ class Slots(NamedTuple):
     pon: np.ndarray
     Wt: np.ndarray
     Gd: np.ndarray
+    Gn: np.ndarray
     pair_seg: np.ndarray
     pair_d0: np.ndarray
     pair_poly: np.ndarray
@@ -156,7 +160,7 @@ def new_slots(n_w, n_m, n_lines, table):
                  np.zeros((n_w, n_lines)), np.zeros((n_w, n_lines), dtype=np.int64),
                  np.zeros((n_w, n_lines)), np.zeros(n_lines, dtype=np.int64), np.zeros(n_lines),
                  np.zeros((max(n_w, 1), n_m)), np.zeros(n_m), np.zeros(n_w), np.zeros(n_w),
-                 np.zeros((n_w, n_w)), np.zeros(n_w),
+                 np.zeros((n_w, n_w)), np.zeros(n_w), np.zeros(n_w),
                  np.full((n_pair, n_pair, 2), -1, dtype=np.int64), np.zeros((n_pair, n_pair)),
                  np.zeros((n_pair, n_pair, 7)))
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .errors import IrregularityError
 
@@ -195,6 +196,78 @@ class Irregularity:
             raise IrregularityError(f"x: the profile covers [{self.x[0]}, {self.x[-1]}] m, the run "
                                     f"needs [{x.min():.3f}, {x.max():.3f}] m")
         return np.interp(x, self.x, self.z)
+
+    def under_wheels(self, x_front, offsets) -> np.ndarray:
+        """Elevation under wheels that move together: ``z(x_front[n] + offsets[k])``, m.
+
+        The same values as :meth:`elevation` of the positions (linear between grid points,
+        np.interp's formula; clamped at the ends of a non-periodic profile: its caller checks
+        the positions it uses), found by walking each wheel along the grid instead of
+        searching for every position: a passage asks for ~10^6 positions.
+
+        Parameters
+        ----------
+        x_front : ndarray, shape (n_steps,)
+            The front's position at each step, m, non-decreasing.
+        offsets : ndarray, shape (n_wheels,)
+            Each wheel's position relative to the front, m.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_wheels)
+
+        Examples
+        --------
+        >>> irr = Irregularity.from_profile([0.0, 1.0, 2.0], [0.0, 1.0, 0.0])
+        >>> irr.under_wheels(np.array([0.5, 1.0, 1.5]), np.array([0.0, 0.25])).tolist()
+        [[0.5, 0.75], [1.0, 0.75], [0.5, 0.25]]
+        """
+        xf = np.asarray(x_front, float)
+        off = np.asarray(offsets, float)
+        if self.periodic:
+            xp = np.append(self.x - self.x[0], self.period)
+            zp = np.append(self.z, self.z[0])
+            return _walk_profile(xp, zp, self.period, xf - self.x[0], off)
+        return _walk_profile(self.x, self.z, 0.0, xf, off)
+
+
+@njit(cache=True)
+def _walk_profile(xp, zp, period, x_front, off):
+    """``np.interp`` of ``(xp, zp)`` at ``x_front[n] + off[k]`` (wrapped into ``[0, period)``
+    when ``period > 0``), each wheel's grid interval carried from one step to the next."""
+    n, m = x_front.shape[0], off.shape[0]
+    npt = xp.shape[0]
+    h = 4.0 * (xp[1] - xp[0])
+    out = np.empty((n, m))
+    j = np.zeros(m, dtype=np.int64)
+    wrap = np.zeros(m)
+    if period > 0.0:
+        for k in range(m):
+            wrap[k] = np.floor((x_front[0] + off[k]) / period) * period
+    for i in range(n):
+        for k in range(m):
+            x = x_front[i] + off[k] - wrap[k]
+            if period > 0.0:
+                # the positions increase: the wrap moves on by whole periods (no division)
+                while x >= period:
+                    wrap[k] += period
+                    x = x_front[i] + off[k] - wrap[k]
+                if x < 0.0:
+                    x = 0.0
+            if x <= xp[0]:
+                out[i, k] = zp[0]
+                continue
+            if x >= xp[npt - 1]:
+                out[i, k] = zp[npt - 1]
+                continue
+            jk = j[k]
+            if x < xp[jk] or x >= xp[jk + 1] + h:
+                jk = np.searchsorted(xp, x, side="right") - 1
+            while x >= xp[jk + 1]:
+                jk += 1
+            j[k] = jk
+            out[i, k] = (zp[jk + 1] - zp[jk]) / (xp[jk + 1] - xp[jk]) * (x - xp[jk]) + zp[jk]
+    return out
 
 
 def _positive(name, v):

@@ -222,16 +222,27 @@ def _irregularity_under_wheels(irregularity, train, x_front, x_head0, x0):
     r = np.zeros((x_front.size, train.n_wheels))
     if irregularity is None or k == 0:
         return r
-    xw = x_front[:, None] + wheel_off[None, :k]
+    off = wheel_off[:k]
     lead = x0 - x_head0
+    # the first and the last position the profile is read at (the ramp's zeros are not read)
+    cut = x_head0 if lead > 0 else x0
+    first = np.searchsorted(x_front, cut - off, side="right" if lead > 0 else "left")
+    used = first < x_front.size
+    if not used.any():
+        return r
+    lo = float(np.min(x_front[first[used]] + off[used]))
+    hi = float(x_front[-1] + off.max())
+    irregularity.elevation(np.array([lo, hi]))          # the range check of a measured profile
+    z = irregularity.under_wheels(x_front, off)
+    # the ramp only where it is below 1: the rows before the last wheel reaches the bridge
+    n_ramp = int(np.searchsorted(x_front, x0 - off.min(), side="left"))
+    xw = x_front[:n_ramp, None] + off[None, :]
     if lead > 0:
         ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip((xw - x_head0) / lead, 0.0, 1.0)))
     else:
         ramp = (xw >= x0).astype(float)
-    active = ramp > 0
-    z = np.zeros_like(xw)
-    z[active] = irregularity.elevation(xw[active])
-    r[:, :k] = z * ramp
+    z[:n_ramp] *= ramp
+    r[:, :k] = z
     return r
 
 

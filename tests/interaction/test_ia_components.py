@@ -187,6 +187,25 @@ def test_irregularity_seeded_and_periodic():
     assert spec[(lam > 80.0) | (lam < 0.5)].max() < 1e-12 * spec.max()
 
 
+
+def test_irregularity_under_wheels_is_the_elevation_of_their_positions():
+    """The walk along the grid against np.interp of every position (``elevation``): the same
+    interpolation, so equal to rounding of the positions (1e-13 m of a 3 km run); a periodic
+    profile read over five periods, and a measured one read past both its ends (clamped)."""
+    irr = ia.Irregularity.german("low", length=600.0, seed=7)
+    x_front = np.linspace(-700.0, 2400.0, 40001)
+    off = -np.array([0.0, 2.5, 17.5, 20.0, 26.3, 600.0, 1234.5])
+    z = irr.under_wheels(x_front, off)
+    np.testing.assert_allclose(z, irr.elevation(x_front[:, None] + off[None, :]), rtol=0,
+                               atol=1e-13)
+    meas = ia.Irregularity.from_profile(np.linspace(-10.0, 10.0, 201),
+                                        np.sin(np.linspace(-10.0, 10.0, 201)))
+    xs = np.linspace(-12.0, 12.0, 997)
+    z = meas.under_wheels(xs, np.array([0.0, -0.35]))
+    np.testing.assert_allclose(z[:, 1], np.interp(xs - 0.35, meas.x, meas.z), rtol=0, atol=1e-15)
+    assert z[0, 0] == meas.z[0] and z[-1, 0] == meas.z[-1]
+
+
 # ------------------------------------------------------------------------ results
 def test_result_save_load_and_maxima(tmp_path, paper_car):
     beam = ia.ModalBridge.simply_supported(L=25.0, EI=8.3e9, mass_per_m=2303.0, n_modes=3,
