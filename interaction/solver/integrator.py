@@ -68,8 +68,8 @@ Cost per step, with the table: two sweeps over (wheels on the bridge) x (modes),
 evaluation of the mode shapes fused with ``Phi_w q_hat``, and the modal force ``Phi_w^T P``
 of the converged forces, plus 6 products per pair of wheels; without it the spline sweep
 (fused with the point compliance and the predictor's modal force) and two sweeps per
-iteration.  On the reference girder (1,593 modes, the paper's 40 wheels on the bridge,
-2.4 iterations per step) a step takes ~64 us with the table and ~104 us without (the spline
+iteration.  On the reference girder (1,618 modes, the paper's 40 wheels on the bridge,
+2.0 iterations per step) a step takes ~45 us with the table and ~58 us without (the spline
 sweep about half of it), the table ~0.1 s per passage.  The residual on the outputs adds a 4-station stencil per wheel
 (:func:`interaction.solver.residual.stencil`) and 4 products per wheel and output; coupled, a
 (wheels x wheels) table per step (16 products per pair), its factorisation and a

@@ -35,7 +35,9 @@ STATIC_CORRECTION = ("outputs", "coupled", "off")
 # (step x contact wheel on the bridge x mode) at 2.4 iterations per step (64 against 104 us
 # per step with the whole train on the bridge), and about half of the train is on the bridge
 # over a passage: break-even at ~2 segment pairs per (step x contact wheel); TABLE_COST = 3
-# keeps the sweeps where fewer iterations per step would leave the table's gain in doubt.
+# keeps the sweeps where fewer iterations per step would leave the table's gain in doubt. At
+# 2.0 iterations per step (the Newton step holding a bogie's axle pairs) the same passage takes
+# 45 us a step with the table and 58 us without (1,618 modes, another machine): still the table.
 TABLE_COST = 3.0
 TABLE_MAX_BYTES = 2**29
 
