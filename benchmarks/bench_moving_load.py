@@ -62,6 +62,26 @@ def timed(fn, repeats):
     return out, np.array(walls), np.array(cpus), pk.peak
 
 
+def gemm_floor(n_steps, n_modes, n_stations, repeats):
+    """Least time of one station GEMM of the passage's shape alone (float32, one BLAS thread):
+    ``(s, Gflop/s)``. The default's second pass runs two (deflection, acceleration), so twice
+    this is the floor of a passage on one core."""
+    from threadpoolctl import threadpool_limits
+
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((n_steps, n_modes)).astype(np.float32)
+    b = np.asfortranarray(rng.standard_normal((n_modes, n_stations)).astype(np.float32))
+    c = np.empty((n_steps, n_stations), np.float32)
+    with threadpool_limits(limits=1, user_api="blas"):
+        np.dot(a, b, out=c)
+        best = np.inf
+        for _ in range(max(repeats, 3)):
+            t0 = time.perf_counter()
+            np.dot(a, b, out=c)
+            best = min(best, time.perf_counter() - t0)
+    return best, 2.0 * n_steps * n_modes * n_stations / best / 1e9
+
+
 FIELDS = ("disp_min", "disp_max", "stat_min", "acc_max", "twist_max", "stress_max", "stress_min")
 DECK = ("deck_acc_max", "deflection_max", "twist_max_mm_per_3m", "phi_dyn_max")
 
@@ -123,6 +143,8 @@ def main():
         c = float(r[3].split(" / ")[1])
         w = float(r[4].split(" / ")[1])
         r.append(f"{c / np.median(cpu_s):.2f} / {w / np.median(wall_s):.2f}")
+    m0 = out[DEF].meta
+    g_s, g_rate = gemm_floor(m0["n_steps"], m0["n_modes"], m0["n_stations"], args.repeats)
     load1 = os.getloadavg()[0]
 
     print(f"bridge: {args.modes}: {bridge.n_modes} modes ({bridge.freq_hz[0]:.2f}-"
@@ -137,6 +159,9 @@ def main():
                        "dt (ms)",
                        "CPU min / median (s)", "wall min / median (s)", "peak RSS (MB)",
                        "median / simulate (CPU / wall)"]))
+    print(f"one station GEMM of the default's shape alone ({m0['n_steps']} x {m0['n_modes']} "
+          f"x {m0['n_stations']}, float32, one BLAS thread): {g_s:.3f} s, {g_rate:.0f} Gflop/s; "
+          f"the default's two: {2 * g_s:.3f} s, its floor on one core")
     print()
     for rname, ref in (("the linear path", old_env), ("80 steps/period, every step", fine)):
         print(f"against {rname}: whole-deck maxima (relative change) | per-station envelopes "

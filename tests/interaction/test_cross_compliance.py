@@ -137,3 +137,17 @@ def test_cross_table_option_and_choice(paper_car):
                                            elements_per_span=n_el)
         run = prepare_run(b, train, 30.0)
         assert (run.track.cross.shape[0] > 0) == (n_el == 20)
+
+
+def test_newton_step_holds_the_bogie_axle_pairs(paper_car):
+    """The Newton Jacobian holds, besides each wheel's point compliance, the modal compliance
+    between a vehicle's consecutive wheels (a bogie's two axles, 2.5 m apart, the most strongly
+    coupled pair). Three cars over the two-span beam at 300 km/h: measured 2.0016 iterations a
+    step (no step above 3), against 2.216 with the point compliances alone; the bound 2.05
+    leaves room for ~190 of the 3,854 steps' counts to differ on another CPU's rounding and
+    fails if the pairs are left out."""
+    train = ia.Train.of_cars(paper_car, 3, 25.0)
+    irr = ia.Irregularity.german("low", length=400.0, seed=3, wavelengths=(2.0, 80.0))
+    res = ia.simulate(two_span(), train, speed=300 / 3.6, irregularity=irr)
+    assert res.iterations.size > 3800
+    assert res.mean_iterations < 2.05 and res.iterations.max() <= 3
