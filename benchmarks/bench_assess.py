@@ -20,7 +20,9 @@ the defaults run instead on the two trees in turn, ``--rounds`` times (``PYTHONP
 each tree: its ``interaction`` imported in place of this one), so that a change of the code is
 timed against the code before it on the same machine, in alternation: a round's two runs see
 the same load. The first run of a tree whose compiled kernels are not yet cached pays their
-compilation in each worker; a round before the timed ones (``--warmup``) fills the caches.
+compilation in each worker; a round before the timed ones (``--warmup``) fills the caches, and
+``--cold`` gives every run an empty numba cache instead (``NUMBA_CACHE_DIR``), to time what a
+first run after an install costs.
 
 Run (from the repository root):
       PYTHONPATH=. python benchmarks/bench_assess.py [--modes PATH] [--workers 2] [--keep DIR]
@@ -44,12 +46,17 @@ from _common import PeakRSS, table
 DEFAULT = ["out/modes.npz", "out_coarse/modes.npz"]
 
 
-def run(modes, out, workers, extra=(), tree=None):
+def run(modes, out, workers, extra=(), tree=None, cold=False):
     """One ``train-bridge assess`` in a fresh process (its ``interaction`` from ``tree`` if
-    given): ``(wall s, CPU s, peak bytes, doc)``."""
+    given; with ``cold``, numba's cache in a new empty folder: every kernel compiled, as on a
+    fresh install): ``(wall s, CPU s, peak bytes, doc)``."""
     cmd = [sys.executable, "-m", "interaction.study.cli", "-q", "assess", "--modes", str(modes),
            "-o", str(out), "--workers", str(workers), *extra]
-    env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve())) if tree else None
+    env = dict(os.environ)
+    if tree:
+        env["PYTHONPATH"] = str(Path(tree).resolve())
+    if cold:
+        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_assess_numba_")
     c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     # sampled every 0.5 s, not 10 ms: reading a worker's memory takes its memory-map lock,
@@ -72,6 +79,8 @@ def main():
     ap.add_argument("--against", default=None, help="a checkout of other code to alternate with")
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--warmup", action="store_true", help="an untimed round first (--against)")
+    ap.add_argument("--cold", action="store_true",
+                    help="every run with an empty numba cache (--against): a first run's compiles")
     args = ap.parse_args()
     if args.modes is None:
         ap.error("--modes: no out/modes.npz or out_coarse/modes.npz; give a modes file")
@@ -114,7 +123,7 @@ def against(args, base):
     for r in range(-1 if args.warmup else 0, args.rounds):
         for name, tree in trees.items():
             out = base / f"{'this' if name == 'this tree' else 'against'}_{r}"
-            wall, cpu, peak, doc = run(args.modes, out, args.workers, tree=tree)
+            wall, cpu, peak, doc = run(args.modes, out, args.workers, tree=tree, cold=args.cold)
             if r < 0:
                 continue
             walls[name].append(wall)

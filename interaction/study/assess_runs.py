@@ -23,7 +23,8 @@ from . import executors, store
 from ..solver.moving_load import moving_load_passage
 from .sweep import run_speed
 
-__all__ = ["ASSESS_MODULES", "run_passage", "item_key", "item_path", "run_items"]
+__all__ = ["ASSESS_MODULES", "run_passage", "item_key", "item_path", "run_items",
+           "compiles_apart"]
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +103,45 @@ def item_path(store_dir, name: str, speed: float, key: str) -> Path:
     return Path(store_dir) / f"{Path(name).stem}_{speed * 3.6:08.3f}kmh_{key[:12]}.npz"
 
 
+def compiles_apart(order, is_car):
+    """``order`` with its first axle passage moved behind its first car passage.
+
+    A worker compiles a kernel on its first call unless numba's cache holds it (``cache=True``;
+    a fresh install, or a changed kernel, has none). On the longest-first order both workers
+    start on car passages and then, at once, both compile the moving-load kernels (~15 s on the
+    coarse girder). With the first axle passage second, the second worker compiles them while
+    the first runs car passages, and the first finds them in the cache when it reaches the
+    axle passages (the car passages' time loop is compiled, and cached, before the workers
+    start: by the standing ``simulate`` of the car train's static reference). In two cold runs
+    of the coarse assessment the longest-first order compiled the moving-load kernels in both
+    workers once (passages of 14.5 and 10.3 s) and in one the other time; this order in one
+    (13.7 s). A run with the cache filled loses nothing.
+
+    Parameters
+    ----------
+    order : list of int
+        The passages, car passages first.
+    is_car : sequence of bool
+        Per passage index: a car train's (the interaction solver).
+
+    Returns
+    -------
+    list of int
+
+    Examples
+    --------
+    >>> compiles_apart([0, 1, 2, 3, 4], [True, True, False, False, False])
+    [0, 2, 1, 3, 4]
+    >>> compiles_apart([2, 3], [False, False, False, False])
+    [2, 3]
+    """
+    cars = [i for i in order if is_car[i]]
+    axles = [i for i in order if not is_car[i]]
+    if not cars or not axles:
+        return list(order)
+    return [cars[0], axles[0], *cars[1:], *axles[1:]]
+
+
 def _progress(n, quiet):
     if quiet or n == 0 or not sys.stderr.isatty():
         return None
@@ -165,6 +205,8 @@ def run_items(items, bridges, trains, settings, common, store_dir, workers=1, sc
     # car train's interaction passage costs several moving-load ones, and a slower passage
     # more steps
     todo.sort(key=lambda i: (settings[items[i][0]]["kind"] != "cars", items[i][1]))
+    if scheduler or pool is not None or int(workers) > 1:
+        todo = compiles_apart(todo, [settings[n]["kind"] == "cars" for n, _ in items])
     bar = _progress(len(todo), quiet)
     if todo:
         log.info("assess: %d passages to compute (%d loaded)", len(todo), len(items) - len(todo))
