@@ -104,7 +104,7 @@ from .integrator_coupled import coupled_step, residual_between_wheels
 from .integrator_groups import Control, Modal, Outputs, Residual, TimeGrid, Track, Vehicles, Wheels
 from .integrator_state import new_contact_scratch, new_residual_wheels, new_slots
 from .integrator_steps import cross_compliance, locate, modal_flexibility, residual_output, segment, \
-    shape_row, solve_small
+    shape_row, solve_small, wheel_ahead_slot
 from .integrator_vehicles import predict_vehicles, update_vehicles
 from .residual import stencil_in
 
@@ -243,10 +243,6 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
         # (the table) or with the point compliance and the predictor's modal force
         for ia in range(n_on):
             ka = kon[ia]
-            # the slot of the wheel ahead on the same vehicle (a vehicle's wheels are numbered
-            # consecutively), whose compliance with this one enters the Newton Jacobian
-            ip = ia - 1 if ia > 0 and kon[ia - 1] == ka - 1 and \
-                wheel_veh[ka - 1] == wheel_veh[ka] else -1
             if n_lines == 1:
                 c = line_c[0, sseg[ia, 0]]
                 sx = ssx[ia, 0]
@@ -279,6 +275,8 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
                     g += pj * pj * b[j]
                     fmod[j] += pj * pk
                 Gd[ka] = g
+            # with the wheel ahead on the same vehicle: their compliance, for the Newton step
+            ip = wheel_ahead_slot(ia, kon, wheel_veh)
             if ip >= 0:
                 g = 0.0
                 for j in range(n_m):
@@ -289,10 +287,10 @@ def run(grid, modal, track, residual, vehicles, wheels, control, out):
                                     pair_poly):
                 return 2, n + 1
             for ia in range(n_on):
-                ka = kon[ia]
-                Gd[ka] = Wt[ia, ia]
-                if ia > 0 and kon[ia - 1] == ka - 1 and wheel_veh[ka - 1] == wheel_veh[ka]:
-                    Gn[ka] = Wt[ia, ia - 1]
+                Gd[kon[ia]] = Wt[ia, ia]
+                ip = wheel_ahead_slot(ia, kon, wheel_veh)
+                if ip >= 0:
+                    Gn[kon[ia]] = Wt[ia, ip]
         # ---- residual flexibility between the wheels on the residual line, only when the
         # correction is coupled into the contact
         coupled = couple and residual_between_wheels(res_G, wheel_veh, wheel_F, n_rl, rl, rj0,

@@ -11,7 +11,7 @@ from numba import njit
 from threadpoolctl import threadpool_limits
 
 
-__all__ = ['segment', 'locate', 'shape_row', 'modal_flexibility', 'cross_compliance',
+__all__ = ['segment', 'locate', 'wheel_ahead_slot', 'shape_row', 'modal_flexibility', 'cross_compliance',
            'cross_compliance_table', 'cross_band', 'bicubic_in_distance', 'solve_small',
            'back_substitute', 'lu', 'lu_solve', 'residual_output']
 
@@ -42,6 +42,26 @@ def segment(xs, n, x, i):
     if i > n - 2:
         i = n - 2
     return max(i, 0)
+
+
+@njit(cache=True)
+def wheel_ahead_slot(ia, kon, wheel_veh):
+    """The slot of the wheel just ahead of slot ``ia``'s on the same vehicle, or -1.
+
+    A vehicle's wheels are numbered consecutively and the slots ``kon`` hold the wheels on the
+    bridge in that order, so the pair is two consecutive slots of consecutive wheels of one
+    vehicle (a bogie's two axles): the pair whose compliance joins the Newton Jacobian.
+
+    Examples
+    --------
+    >>> kon, veh = np.array([0, 1, 2, 4]), np.array([0, 0, 1, 1, 1])
+    >>> [wheel_ahead_slot(i, kon, veh) for i in range(4)]
+    [-1, 0, -1, -1]
+    """
+    ka = kon[ia]
+    if ia > 0 and kon[ia - 1] == ka - 1 and wheel_veh[ka - 1] == wheel_veh[ka]:
+        return ia - 1
+    return -1
 
 
 @njit(cache=True)

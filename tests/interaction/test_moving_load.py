@@ -452,9 +452,9 @@ def test_defaults_against_the_linear_path_on_the_coarse_girder(coarse):
     8 Hz (12.6 ms and 6.3 ms steps). Tolerances twice the measured changes (per-station
     envelopes over their largest value: deflection 1.3e-3, acceleration 7.0e-3, twist
     1.6e-3, stresses 1.0e-3, crawl 1.9e-7 (float32 rounding: 2.6 x); whole-deck maxima:
-    acceleration 2.8e-3, deflection 1.2e-4, twist 1.6e-3); against the cubic force at an eighth of the step the defaults
-    err no more than the linear path on the deflection and acceleration (measured 1.9e-3 /
-    4.4e-3 against 2.7e-3 / 4.7e-3)."""
+    acceleration 2.8e-3, deflection 1.2e-4, twist 1.6e-3); against the cubic force at an
+    eighth of the step the defaults err no more than the linear path on the deflection and
+    acceleration (measured 1.9e-3 / 4.4e-3 against 2.7e-3 / 4.7e-3)."""
     train = ia.Train.load("hslm_a1")
     new = moving_load_passage(coarse, train, 300 / 3.6)
     old = moving_load_passage(coarse, train, 300 / 3.6, force="linear", mode_tol=0.0)
